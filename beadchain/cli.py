@@ -1,0 +1,179 @@
+"""The ``beadchain`` command line.
+
+    beadchain run --t 0.026 --T 0.072 --N 62 --D 0.12      one scene -> outcome
+    beadchain run ... --write-input DIR                     inputs for a plain lmp binary
+    beadchain theory --N 62 --t 0.026 --T 0.072              xi_N and the Bellini-truss numbers
+
+Errors in the input are reported as one line naming the parameter and its valid
+range, without a traceback, and the exit code is 2.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__, theory
+from .errors import BeadchainError
+from .scene import PROTOCOLS, Protocol, Scene
+
+
+def _fail(exc: Exception):
+    click.echo(f"Error: {exc}", err=True)
+    sys.exit(2)
+
+
+def scene_options(with_D: bool = True):
+    """Click options for the scene and its protocol; every one names its default and unit."""
+
+    def deco(f):
+        opts = [
+            click.option("--t", "t", type=float, required=True, help="Thin beam thickness t, in units of the beam length L (0 < t < T)."),
+            click.option("--T", "T", type=float, required=True, help="Thick beam thickness T, in units of L (T < 0.5)."),
+            click.option("--N", "N", type=int, required=True, help="Segments per beam (integer >= 2; 2 is a Bellini truss, 62 approximates the continuum)."),
+        ]
+        if with_D:
+            opts.append(click.option("--D", "D", type=float, required=True, help="Distance between the beams' centre lines, in units of L (> (t+T)/2)."))
+        opts += [
+            click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Hertz contact modulus E_c in units of Young's modulus E (hard-contact limit: large)."),
+            click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Damped dynamics, or quasi-static minimisation at each strain step."),
+            click.option("--rate", type=float, default=None, help="Strain rate d(eps)/dt in units of sqrt(E/rho)/L. [default: from --rate-factor]"),
+            click.option("--rate-factor", type=float, default=Protocol.rate_factor, show_default=True, help="Default rate: this many thin-beam buckling strains per radian of the thin beam's slowest bending oscillation."),
+            click.option("--gamma", type=float, default=None, help="Viscous damping rate gamma (force -gamma m v) in units of sqrt(E/rho)/L. [default: from --damping-ratio]"),
+            click.option("--damping-ratio", type=float, default=Protocol.damping_ratio, show_default=True, help="Default gamma = 2 x this x the thin beam's slowest bending frequency (1 = critical)."),
+            click.option("--dt-factor", type=float, default=Protocol.dt_factor, show_default=True, help="Timestep as a fraction of the stable limit 2/omega_max of the stiffest mode, in (0, 1]."),
+            click.option("--eps-max", type=float, default=None, help="Largest strain before a run ends as no-contact/unresolved. [default: max(0.05, 3 xi_N (t+T)^2)]"),
+            click.option("--push", type=float, default=Protocol.push, show_default=True, help="Lateral push on each beam toward the other until first contact: the mean deflection it gives the unstrained beam, in units of that beam's thickness."),
+            click.option("--check-strain", type=float, default=None, help="Strain between checks of contact and outcome. [default: eps_b(thin)/200]"),
+            click.option("--max-steps", type=int, default=None, help="Step budget per run. [default: what eps-max needs, +10%]"),
+            click.option("--wall-limit", type=float, default=Protocol.wall_limit, show_default=True, help="Wall-time budget per run, in seconds."),
+        ]
+        for o in reversed(opts):
+            f = o(f)
+        return f
+
+    return deco
+
+
+def build_scene(kw: dict, D=None) -> Scene:
+    proto = Protocol(
+        rate=kw.pop("rate"), rate_factor=kw.pop("rate_factor"), gamma=kw.pop("gamma"),
+        damping_ratio=kw.pop("damping_ratio"), dt_factor=kw.pop("dt_factor"), eps_max=kw.pop("eps_max"),
+        push=kw.pop("push"), check_strain=kw.pop("check_strain"), max_steps=kw.pop("max_steps"),
+        wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"),
+    )
+    return Scene(t=kw.pop("t"), T=kw.pop("T"), N=kw.pop("N"), D=kw.pop("D") if D is None else D,
+                 Ec=kw.pop("Ec"), protocol=proto)
+
+
+def _progress_printer(enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    bar = {"bar": None}
+
+    def show(info: dict):
+        if bar["bar"] is None:
+            bar["bar"] = tqdm(total=info["max_steps"], unit="step", unit_scale=True, file=sys.stderr, leave=False)
+        b = bar["bar"]
+        b.set_postfix_str(f"eps={info['eps']:.5f} {info['phase']}")
+        b.update(info["step"] - b.n)
+
+    show.bar = bar
+    return show
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="beadchain")
+def main():
+    """Pairs of compressed elastic beams as bead chains in LAMMPS.
+
+    Two clamped beams of thickness t < T, N segments each, D apart, are
+    compressed; they buckle toward each other, touch, and one snaps.  For
+    D < D* the thick beam snaps, for D > D* the thin one.  Units: lengths in
+    beam lengths L, stresses in Young's modulus E, time in L sqrt(rho/E).
+    The model is MODEL.md (see the README).
+    """
+
+
+@main.command("run")
+@scene_options(with_D=True)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (outcome, eps_contact, eps_snap, steps, dt, wall_s, ...).")
+@click.option("--write-input", "write_dir", type=click.Path(file_okay=False), default=None, help="Write the LAMMPS input, data and table files for a plain lmp binary into DIR, and do not run.")
+@click.option("--dump", "dump_path", type=click.Path(dir_okay=False), default=None, help="Also write a trajectory (LAMMPS dump: id mol type x y, full precision) to this file.")
+@click.option("--progress/--no-progress", default=None, help="Progress bar on stderr. [default: when stderr is a terminal]")
+def run_cmd(as_json, write_dir, dump_path, progress, **kw):
+    """Run one scene and print which beam snapped.
+
+    Prints the outcome (thick, thin, apart, no-contact or unresolved), the
+    contact strain eps_c, the snapping strain eps_s, the steps, the timestep
+    (and which mode limits it) and the wall time.
+    """
+    from .inputs import write_inputs
+    from .runner import LammpsRunner
+
+    try:
+        scene = build_scene(kw)
+        if write_dir is not None:
+            paths = write_inputs(scene, write_dir, standalone=True)
+            how = f"cd {write_dir} && lmp -in {paths['input'].name}\n"
+            (Path(write_dir) / "HOWTO.txt").write_text(
+                "Run with a plain LAMMPS binary (packages MOLECULE and GRANULAR): " + how
+            )
+            click.echo(f"wrote {', '.join(str(p) for k, p in paths.items() if k != 'series')}")
+            click.echo(f"run it with: {how}", nl=False)
+            return
+        if progress is None:
+            progress = sys.stderr.isatty()
+        printer = _progress_printer(progress)
+        dump = {"path": dump_path} if dump_path else None
+        result = LammpsRunner(progress=printer).run(scene, dump=dump)
+        if printer is not None and printer.bar["bar"] is not None:
+            printer.bar["bar"].close()
+    except BeadchainError as exc:
+        _fail(exc)
+    if as_json:
+        click.echo(json.dumps(result.to_dict()))
+        return
+    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
+    click.echo(f"outcome      {result.outcome}")
+    click.echo(f"eps_contact  {fmt(result.eps_contact)}")
+    click.echo(f"eps_snap     {fmt(result.eps_snap)}")
+    click.echo(f"steps        {result.steps}")
+    click.echo(f"dt           {result.dt:.4g}  (limited by {result.dt_limit})")
+    click.echo(f"wall_s       {result.wall_s:.2f}")
+
+
+@main.command("theory")
+@click.option("--N", "N", type=int, required=True, help="Segments per beam (integer >= 2).")
+@click.option("--t", "t", type=float, default=None, help="Thin beam thickness (optional: adds buckling strains and Bellini predictions).")
+@click.option("--T", "T", type=float, default=None, help="Thick beam thickness.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def theory_cmd(N, t, T, as_json):
+    """xi_N of the discrete chain and, given t and T, the buckling strains and the
+    leading-order Bellini-truss predictions D* = (t+T)(1/2 + sqrt(xi/2)), eps* = xi (t+T)^2."""
+    if N is None or N < 2:
+        _fail(BeadchainError(f"invalid N = {N!r}: must be an integer >= 2"))
+    out = {"N": N, "xi_N": theory.xi(N), "xi_continuum": theory.xi(10**4) if N < 10**4 else theory.xi(N)}
+    if t is not None and T is not None:
+        try:
+            Scene(t=t, T=T, N=N, D=t + T)
+        except BeadchainError as exc:
+            _fail(exc)
+        out.update(
+            eps_b_thin=theory.buckling_strain(t, N), eps_b_thick=theory.buckling_strain(T, N),
+            bellini_lambda=0.5 + (theory.xi(N) / 2) ** 0.5,
+            bellini_dstar=theory.bellini_dstar(t, T, N), bellini_eps_star=theory.bellini_eps_star(t, T, N),
+        )
+    if as_json:
+        click.echo(json.dumps(out))
+    else:
+        for k, v in out.items():
+            click.echo(f"{k:16s} {v:.6g}" if isinstance(v, float) else f"{k:16s} {v}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,169 @@
+"""The one place that turns a scene into LAMMPS input files.
+
+``write_inputs(scene, folder)`` renders the Jinja2 templates of
+``lammps_templates/`` into three files: the input script, the data file with
+the beads and their topology, and the tabulated part of the bending energy.
+The rendered input holds only what the scene needs (no dump unless one is
+asked for) and, with ``standalone=True``, the run control that makes it a
+complete job for a plain ``lmp`` binary.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from . import __version__
+from .model import BeamConstants
+from .numerics import Numerics, resolve
+from .scene import Scene
+
+TABLE_POINTS = 1801  # 0.1 degree spacing; spline interpolation of a smooth remainder
+
+INPUT_NAME = "in.beadchain"
+DATA_NAME = "beads.data"
+TABLE_NAME = "bending.table"
+SERIES_NAME = "series.txt"
+
+
+def _environment() -> jinja2.Environment:
+    loader = jinja2.FunctionLoader(
+        lambda name: resources.files("beadchain.lammps_templates").joinpath(name).read_text()
+    )
+    return jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Atoms, bonds and angles of the two chains; IDs follow j = -1..N+1 per beam."""
+
+    atoms: list
+    bonds: list
+    angles: list
+    ids: dict
+
+
+def build_topology(scene: Scene) -> Topology:
+    N = scene.N
+    per = N + 3
+    atoms, bonds, angles = [], [], []
+    ids = {}
+    for b, (tau, x0, mol) in enumerate(((scene.t, -0.5 * scene.D, 1), (scene.T, 0.5 * scene.D, 2))):
+        first = b * per + 1  # atom ID of j = -1
+        for k in range(per):
+            j = k - 1
+            atoms.append(dict(id=first + k, type=mol, mol=mol, x=x0, y=-0.5 + j / N, diameter=tau))
+        for k in range(per - 1):
+            bonds.append((mol, first + k, first + k + 1))
+        for k in range(1, per - 1):  # angle centred on node j = k - 1 = 0..N
+            angles.append((mol, first + k - 1, first + k, first + k + 1))  # cosine part
+        for k in range(1, per - 1):
+            angles.append((mol + 2, first + k - 1, first + k, first + k + 1))  # table part
+        name = "thin" if mol == 1 else "thick"
+        ids[f"{name}_free"] = f"{first + 2}:{first + N}"  # j = 1..N-1
+        ids[f"{name}_lo"] = (first, first + 1)  # j = -1, 0
+        ids[f"{name}_hi"] = (first + N + 1, first + N + 2)  # j = N, N+1
+    ids["lo"] = " ".join(str(i) for i in ids.pop("thin_lo") + ids.pop("thick_lo"))
+    ids["hi"] = " ".join(str(i) for i in ids.pop("thin_hi") + ids.pop("thick_hi"))
+    return Topology(atoms, bonds, angles, ids)
+
+
+def bending_table_rows(kb: float, n: int = TABLE_POINTS):
+    """Rows (theta in degrees, E, -dE/dtheta per degree) of E = k_b (phi^2/2 - 1 + cos phi)."""
+    theta = np.linspace(0.0, 180.0, n)
+    phi = np.deg2rad(180.0 - theta)
+    energy = kb * (0.5 * phi**2 - 1.0 + np.cos(phi))
+    # dE/dtheta = -dE/dphi = -kb (phi - sin phi); force = -dE/dtheta, per radian, then per degree
+    force = kb * (phi - np.sin(phi)) * (math.pi / 180.0)
+    return list(zip(theta.tolist(), energy.tolist(), force.tolist()))
+
+
+def energy_scale(scene: Scene) -> float:
+    """Factor for all energies in quasi-static runs: brings the thin beam's buckling energy
+    scale t * eps_b^2 ~ 10 t^5 up to about 1e4."""
+    return 1e4 / (10.0 * scene.t**5)
+
+
+def box(scene: Scene) -> dict:
+    margin = 0.6
+    return dict(xlo=-0.5 * scene.D - margin, xhi=0.5 * scene.D + margin, ylo=-0.5 - margin, yhi=0.5 + margin)
+
+
+def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | None = None,
+           numerics: Numerics | None = None) -> dict:
+    """Render the three files' texts; ``files`` names them as the input script refers to them."""
+    num = numerics or resolve(scene)
+    topo = build_topology(scene)
+    thin, thick = BeamConstants(scene.t, scene.N), BeamConstants(scene.T, scene.N)
+    title = f"t={scene.t:g} T={scene.T:g} N={scene.N} D={scene.D:g} Ec={scene.Ec:g}"
+    env = _environment()
+    p = dict(num.to_dict())
+    p["max_steps"] = num.max_steps
+    # quasi-static runs scale every energy by S (equilibria are unchanged) so that LAMMPS's
+    # absolute energy tolerances in the line search (1e-8) are far below the model's energies
+    S = energy_scale(scene) if num.protocol == "quasistatic" else 1.0
+    ctx = dict(
+        version=__version__,
+        energy_scale=S,
+        fire_tmax=3.0,
+        title=title,
+        s=scene,
+        p=p,
+        files=files,
+        ids=topo.ids,
+        m=dict(thin=thin.mass, thick=thick.mass),
+        k=dict(
+            l=thin.l, ks_thin=S * thin.ks, ks_thick=S * thick.ks, kb_thin=S * thin.kb, kb_thick=S * thick.kb,
+            kn=S * 4.0 / 3.0 * scene.Ec,
+        ),
+        push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
+        o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
+        ke_max=num.ke_max,
+        skin=0.5 * scene.t,
+        table_points=TABLE_POINTS,
+        check_every=num.check_every,
+        thermo_every=max(num.check_every, num.max_steps // 100),
+        standalone=standalone,
+        dump=dump,
+    )
+    data = env.get_template("beads.data.j2").render(
+        title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene)
+    )
+    table = env.get_template("bending.table.j2").render(
+        tables=[
+            dict(keyword="THIN", rows=bending_table_rows(S * thin.kb)),
+            dict(keyword="THICK", rows=bending_table_rows(S * thick.kb)),
+        ]
+    )
+    script = env.get_template("scene.in.j2").render(**ctx)
+    return {"input": script, "data": data, "table": table}
+
+
+def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | None = None,
+                 numerics: Numerics | None = None) -> dict:
+    """Write input, data and table files into ``folder``; returns their paths.
+
+    File names inside the input are relative to ``folder`` when standalone
+    (run ``lmp -in in.beadchain`` from inside it), absolute otherwise.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "input": folder / INPUT_NAME,
+        "data": folder / DATA_NAME,
+        "table": folder / TABLE_NAME,
+        "series": folder / SERIES_NAME,
+    }
+    if standalone:
+        names = {key: path.name for key, path in paths.items()}
+    else:
+        names = {key: str(path.resolve()) for key, path in paths.items()}
+    texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics)
+    for key, text in texts.items():
+        paths[key].write_text(text)
+    return paths
+

@@ -1,0 +1,110 @@
+"""Turning a scene's protocol into concrete numbers: rate, damping, timestep, budgets.
+
+The timestep comes from the stiffest mode of the scene: the highest stretching
+and bending frequencies of either chain (computed from the discrete chain, see
+:mod:`beadchain.theory`) and the Hertz contact between a thin and a thick bead
+at the overlap an upper estimate of the contact force gives.  dt = dt_factor *
+2 / omega_max (velocity Verlet is stable below 2 / omega_max).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from . import theory
+from .model import BeamConstants
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class Numerics:
+    rate: float
+    gamma: float
+    dt: float
+    dt_factor: float
+    dt_limit: str  # which mode sets the timestep
+    omega_max: dict  # {"stretching": .., "bending": .., "contact": ..}
+    omega1_thin: float
+    eps_max: float
+    check_strain: float
+    check_every: int
+    max_steps: int
+    wall_limit: float
+    ke_max: float
+    eb_thin: float
+    eb_thick: float
+    floor_thin: float
+    floor_thick: float
+    push_thin: float  # per free node
+    push_thick: float
+    protocol: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def default_eps_max(scene: Scene) -> float:
+    x = 3.0 * theory.xi(scene.N) * (scene.t + scene.T) ** 2
+    return min(0.5, max(0.05, x))
+
+
+def resolve(scene: Scene) -> Numerics:
+    p = scene.protocol
+    t, T, N = scene.t, scene.T, scene.N
+    om_thin = theory.bending_omegas(t, N)
+    omega1 = float(om_thin[0])
+    eb_thin = theory.buckling_strain(t, N)
+    eb_thick = theory.buckling_strain(T, N)
+
+    rate = p.rate if p.rate is not None else p.rate_factor * eb_thin * omega1
+    gamma = p.gamma if p.gamma is not None else 2.0 * p.damping_ratio * omega1
+
+    omegas = {
+        "stretching": theory.stretch_omega_max(T, N),
+        "bending": float(theory.bending_omegas(T, N)[-1]),
+        "contact": theory.contact_omega(t, T, N, scene.Ec, theory.expected_contact_force(T)),
+    }
+    limit = max(omegas, key=omegas.get)
+    omega_max = omegas[limit]
+    # damping adds nothing to the Verlet limit for gamma*dt << 1; guard the overdamped case
+    dt = p.dt_factor * 2.0 / omega_max
+    if gamma > 0:
+        dt = min(dt, p.dt_factor * 2.0 / gamma)
+        if p.dt_factor * 2.0 / gamma < p.dt_factor * 2.0 / omega_max:
+            limit = "damping"
+
+    eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
+    check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
+    check_every = max(1, int(round(check_strain / (rate * dt))))
+    needed = int(math.ceil(eps_max / (rate * dt)))
+    max_steps = p.max_steps if p.max_steps is not None else int(needed * 1.1) + check_every
+    # kinetic energy can never exceed the work done by the drivers, which is below
+    # the energy of both beams compressed straight to eps_max: (t + T) eps_max^2 / 2
+    ke_max = 10.0 * 0.5 * (t + T) * eps_max**2
+
+    return Numerics(
+        rate=rate,
+        gamma=gamma,
+        dt=dt,
+        dt_factor=p.dt_factor,
+        dt_limit=limit,
+        omega_max=omegas,
+        omega1_thin=omega1,
+        eps_max=eps_max,
+        check_strain=check_strain,
+        check_every=check_every,
+        max_steps=max_steps,
+        wall_limit=p.wall_limit,
+        ke_max=ke_max,
+        eb_thin=eb_thin,
+        eb_thick=eb_thick,
+        floor_thin=0.1 * eb_thin,
+        floor_thick=0.1 * eb_thick,
+        push_thin=theory.push_per_node(t, N, p.push * t),
+        push_thick=theory.push_per_node(T, N, p.push * T),
+        protocol=p.protocol,
+    )
+
+
+def masses(scene: Scene) -> tuple[float, float]:
+    return BeamConstants(scene.t, scene.N).mass, BeamConstants(scene.T, scene.N).mass

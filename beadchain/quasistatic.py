@@ -1,0 +1,181 @@
+"""The quasi-static protocol: strain steps, each followed by an energy minimisation in LAMMPS.
+
+At each step the clamp pairs are displaced by -+d(eps)/2 (the free nodes are
+scaled affinely along y as a starting guess) and LAMMPS ``minimize`` relaxes the
+free nodes with the clamp pairs held.  A step across which contact starts or a
+beam flips is undone and halved until it is no longer than ``check_strain``, so
+eps_c and eps_s are located to that resolution and the minimiser never jumps
+far past an instability on a stale branch.
+
+The input is the same template as for dynamics, with every energy scaled by a
+constant (see :func:`beadchain.inputs.energy_scale`): LAMMPS's line search
+treats energy changes below 1e-8 as zero, and this model's energies are of
+that order in MODEL.md units.
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from ._lammps import new_instance
+from .errors import BudgetExceededError, SimulationError
+from .inputs import energy_scale, write_inputs
+from .numerics import Numerics, resolve
+from .result import STATE_CODES, RunResult, snap_strain
+from .scene import Scene
+
+
+class QuasiStaticDriver:
+    """A LAMMPS instance holding a scene, moved through strain by minimisation."""
+
+    def __init__(self, scene: Scene, folder: Path, numerics: Optional[Numerics] = None):
+        if scene.protocol.protocol != "quasistatic":
+            scene = scene.with_protocol(protocol="quasistatic")
+        self.scene = scene
+        self.num = numerics or resolve(scene)
+        self.paths = write_inputs(scene, folder, standalone=False, numerics=self.num)
+        self.lmp = new_instance()
+        self.lmp.file(str(self.paths["input"]))
+        self.eps = 0.0
+        self.pushing = True
+        # force tolerance (2-norm over all free nodes): 1e-6 of the push on one thin node,
+        # in the scaled units of the input
+        S = energy_scale(scene)
+        self.ftol = 1e-6 * S * self.num.push_thin
+        self.iterations = 0
+
+    # -------------------------------------------------------------- state
+    def _ids(self) -> np.ndarray:
+        # LAMMPS may reorder its local atoms between runs: always map through the IDs
+        return np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)
+
+    def positions(self) -> np.ndarray:
+        """Positions in atom-ID order, shape (2 (N+3), 2)."""
+        ids = self._ids()
+        out = np.empty((len(ids), 2))
+        out[ids - 1] = self.lmp.numpy.extract_atom("x")[:, :2]
+        return out
+
+    def set_positions(self, xy: np.ndarray):
+        ids = self._ids()
+        x = self.lmp.numpy.extract_atom("x")
+        x[:, 0] = xy[ids - 1, 0]
+        x[:, 1] = xy[ids - 1, 1]
+
+    def set_strain(self, eps: float):
+        """Move the clamp pairs to strain eps; scale the free nodes' y affinely."""
+        ids = self._ids()
+        j = (ids - 1) % (self.scene.N + 3) - 1  # bead index -1..N+1 within its beam
+        lo, hi = j <= 0, j >= self.scene.N
+        free = ~(lo | hi)
+        x = self.lmp.numpy.extract_atom("x")
+        d = eps - self.eps
+        x[lo, 1] += 0.5 * d
+        x[hi, 1] -= 0.5 * d
+        x[free, 1] *= (1.0 - eps) / (1.0 - self.eps)
+        self.eps = eps
+        self.lmp.command(f"variable eps equal {float(eps):.17g}")
+
+    def relax(self):
+        n = 100000
+        self.lmp.command(f"minimize 0.0 {self.ftol:.6g} {n} {4 * n}")
+        fnorm = self.lmp.get_thermo("fnorm")
+        if not np.isfinite(fnorm):
+            raise SimulationError(f"minimisation produced a non-finite force norm at eps = {self.eps:.6g}")
+        self.iterations += 1
+
+    def remove_push(self):
+        if self.pushing:
+            self.lmp.command("unfix push_thin")
+            self.lmp.command("unfix push_thick")
+            self.pushing = False
+
+    def observe(self):
+        v = self.lmp.extract_variable
+        return (self.eps, v("dthin"), v("dthick"), v("contact"), v("state"))
+
+    def close(self):
+        self.lmp.close()
+
+
+def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = None) -> RunResult:
+    """Quasi-static run of a scene: outcome, eps_c and eps_s to within check_strain."""
+    num = resolve(scene)
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+        try:
+            drv = QuasiStaticDriver(scene, Path(tmp), num)
+        except Exception as exc:
+            raise SimulationError(f"could not set up the quasi-static run of {scene}: {exc}") from None
+        try:
+            outcome, eps_c, series = _drive(drv, num, start, progress)
+        except (SimulationError, BudgetExceededError):
+            raise
+        except Exception as exc:
+            raise SimulationError(f"LAMMPS failed in the quasi-static run: {str(exc).strip()}") from None
+        finally:
+            steps = drv.iterations
+            drv.close()
+    series = np.asarray(series, dtype=float).reshape(-1, 5)
+    return RunResult(
+        scene=scene,
+        outcome=outcome,
+        eps_contact=eps_c,
+        eps_snap=snap_strain(series, outcome),
+        eps_decided=float(series[-1, 0]) if outcome in STATE_CODES.values() else None,
+        steps=steps,
+        dt=0.0,
+        dt_limit="quasi-static (no timestep)",
+        wall_s=time.perf_counter() - start,
+        numerics=num.to_dict(),
+        series=series,
+    )
+
+
+def _drive(drv: QuasiStaticDriver, num: Numerics, start: float, progress):
+    fine = num.check_strain
+    coarse = fine * 16.0
+    de = coarse
+    drv.relax()
+    series = [drv.observe()]
+    eps_c = None
+    while True:
+        if drv.eps >= num.eps_max:
+            return ("no-contact" if eps_c is None else "unresolved"), eps_c, series
+        saved = drv.positions()
+        eps0 = drv.eps
+        drv.set_strain(min(eps0 + de, num.eps_max))
+        drv.relax()
+        obs = drv.observe()
+        event = (eps_c is None and obs[3] > 0) or (eps_c is not None and int(round(obs[4])) in STATE_CODES)
+        if event and de > fine * 1.0001:
+            # undo and take a smaller step: locate the event to within `fine`
+            drv.set_positions(saved)
+            drv.eps = eps0
+            drv.lmp.command(f"variable eps equal {float(eps0):.17g}")
+            de *= 0.5
+            continue
+        series.append(obs)
+        if eps_c is None and obs[3] > 0:
+            eps_c = obs[0]
+            drv.remove_push()
+            drv.relax()
+            series.append(drv.observe())
+            de = coarse
+        state = int(round(series[-1][4]))
+        if eps_c is not None and state in STATE_CODES:
+            return STATE_CODES[state], eps_c, series
+        if not event:
+            de = min(coarse, de * 2.0)
+        wall = time.perf_counter() - start
+        if wall > num.wall_limit:
+            raise BudgetExceededError(
+                f"quasi-static run exceeded its wall-time budget of {num.wall_limit:g} s at eps = {drv.eps:.5g}"
+            )
+        if progress is not None:
+            progress(dict(step=int(drv.eps / num.eps_max * 1000), max_steps=1000, eps=drv.eps,
+                          phase="approach" if eps_c is None else "contact", wall_s=wall))

@@ -1,0 +1,194 @@
+"""Running a scene in LAMMPS through its Python module.
+
+:class:`LammpsRunner` is the one engine object (in the manner of an ASE
+calculator): it writes the scene's inputs with :mod:`beadchain.inputs`, loads
+them into a LAMMPS instance and advances the run in chunks, so that it can
+report progress, remove the push at first contact, stop as soon as the outcome
+is certain and turn LAMMPS failures into :class:`SimulationError` messages that
+name the likely cause.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from ._lammps import new_instance
+from .errors import BudgetExceededError, SimulationError
+from .inputs import write_inputs
+from .numerics import Numerics, resolve
+from .result import STATE_CODES, RunResult, snap_strain
+from .scene import Scene
+
+ProgressFn = Callable[[dict], None]
+
+_HINTS = (
+    ("Bond atoms missing", "a bond stretched past the neighbour cut-off: the timestep is too large for the stiffest mode or the contact stiffness Ec is too high for it; lower --dt-factor"),
+    ("Angle atoms missing", "an angle's atoms flew apart: the timestep is too large; lower --dt-factor"),
+    ("Lost atoms", "beads left the box: the run blew up (timestep too large for the contact stiffness Ec, or far too fast a strain rate); lower --dt-factor or --rate"),
+    ("Out of range atoms", "beads left the box: the run blew up; lower --dt-factor"),
+    ("Fix halt condition", "kinetic energy ran away or a deflection became NaN: numerical blow-up; lower --dt-factor (the contact stiffness Ec sets the limit on stiff contacts)"),
+    ("Neighbor list overflow", "too many contacts per bead: beads overlap far too much; lower --dt-factor or Ec"),
+)
+
+
+def _explain(exc: Exception, scene: Scene, num: Numerics) -> SimulationError:
+    msg = str(exc).strip()
+    hint = next((h for key, h in _HINTS if key in msg), "see the LAMMPS message")
+    return SimulationError(
+        f"LAMMPS failed for {scene.t=}, {scene.T=}, N={scene.N}, D={scene.D}, Ec={scene.Ec} "
+        f"(dt = {num.dt:.4g}, limited by {num.dt_limit}): {msg} -- likely cause: {hint}"
+    )
+
+
+def read_series(path: Path) -> np.ndarray:
+    if not path.exists():
+        return np.zeros((0, 5))
+    rows = []
+    for line in path.read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        rows.append([float(v) for v in line.split()])
+    return np.asarray(rows, dtype=float).reshape(-1, 5)
+
+
+class LammpsRunner:
+    """Runs scenes with the ``lammps`` Python module.
+
+    runner = LammpsRunner(progress=print); result = runner.run(scene)
+    ``dump`` = {"path": ..., "every": steps} writes a trajectory (see inspect).
+    ``workdir`` keeps the input files (default: a temporary folder).
+    """
+
+    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, chunks: int = 50):
+        self.progress = progress
+        self.workdir = workdir
+        self.chunks = chunks
+
+    # ------------------------------------------------------------------
+    def run(self, scene: Scene, dump: Optional[dict] = None) -> RunResult:
+        if scene.protocol.protocol == "quasistatic":
+            from .quasistatic import run_quasistatic
+
+            return run_quasistatic(scene, progress=self.progress)
+        if self.workdir is not None:
+            return self._run_in(scene, Path(self.workdir), dump)
+        with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+            return self._run_in(scene, Path(tmp), dump)
+
+    def _run_in(self, scene: Scene, folder: Path, dump: Optional[dict]) -> RunResult:
+        num = resolve(scene)
+        if dump is not None:
+            dump = dict(dump)
+            dump["path"] = str(Path(dump["path"]).resolve())
+            dump.setdefault("every", num.check_every)
+        paths = write_inputs(scene, folder, standalone=False, dump=dump, numerics=num)
+        start = time.perf_counter()
+        lmp = new_instance()
+        try:
+            outcome, eps_c, steps = self._drive(lmp, scene, num, paths, start)
+        except (SimulationError, BudgetExceededError):
+            raise
+        except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
+            raise _explain(exc, scene, num) from None
+        finally:
+            try:
+                lmp.close()
+            except Exception:  # pragma: no cover
+                pass
+        wall = time.perf_counter() - start
+        series = read_series(paths["series"])
+        if series.size and not np.all(np.isfinite(series)):
+            raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
+        eps_s = snap_strain(series, outcome)
+        eps_decided = float(series[-1, 0]) if outcome in STATE_CODES.values() and len(series) else None
+        return RunResult(
+            scene=scene,
+            outcome=outcome,
+            eps_contact=eps_c,
+            eps_snap=eps_s,
+            eps_decided=eps_decided,
+            steps=steps,
+            dt=num.dt,
+            dt_limit=num.dt_limit,
+            wall_s=wall,
+            numerics=num.to_dict(),
+            series=series,
+        )
+
+    def _drive(self, lmp, scene: Scene, num: Numerics, paths: dict, start: float):
+        lmp.file(str(paths["input"]))
+        chunk = max(num.check_every, int(math.ceil(num.max_steps / self.chunks)))
+        step, phase, eps_c = 0, "approach", None
+        while True:
+            target = min(step + chunk, num.max_steps)
+            # "pre no" would skip the setup between chunks; measured here, that corrupts the run
+            lmp.command(f"run {target} upto post no")
+            step = int(lmp.get_thermo("step"))
+            eps = lmp.extract_variable("eps")
+            if phase == "approach" and lmp.extract_variable("contact") > 0:
+                eps_c = float(eps)
+                for cmd in ("unfix push_thin", "unfix push_thick", "unfix touch",
+                            f"fix snap all halt {num.check_every} v_state > 0 error continue message no"):
+                    lmp.command(cmd)
+                phase = "contact"
+            state = int(round(lmp.extract_variable("state")))
+            if phase == "contact" and state in STATE_CODES:
+                outcome = STATE_CODES[state]
+                break
+            if step >= num.max_steps or eps >= num.eps_max:
+                outcome = "no-contact" if phase == "approach" else "unresolved"
+                break
+            wall = time.perf_counter() - start
+            if wall > num.wall_limit:
+                raise BudgetExceededError(
+                    f"run exceeded its wall-time budget of {num.wall_limit:g} s at eps = {eps:.5g} "
+                    f"(step {step} of {num.max_steps}); raise --wall-limit or the rate"
+                )
+            if self.progress is not None:
+                self.progress(dict(step=step, max_steps=num.max_steps, eps=eps, phase=phase, wall_s=wall))
+        return outcome, eps_c, step
+
+
+def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray):
+    """Forces LAMMPS computes for the scene's input with the beads placed at r_thin, r_thick.
+
+    Both arrays have shape (N+3, 2) and list beads j = -1..N+1.  The push is
+    removed first, so the forces are those of MODEL.md's energy alone.
+    Returns (f_thin, f_thick, n_contact) with n_contact the number of thin
+    beads that LAMMPS counts in contact.
+    """
+    per = scene.N + 3
+    with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+        num = resolve(scene)
+        paths = write_inputs(scene, Path(tmp), standalone=False, numerics=num)
+        lmp = new_instance()
+        try:
+            lmp.file(str(paths["input"]))
+            lmp.command("unfix push_thin")
+            lmp.command("unfix push_thick")
+            ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
+            x = lmp.numpy.extract_atom("x")
+            target = np.vstack([r_thin, r_thick])
+            x[:, 0] = target[ids - 1, 0]
+            x[:, 1] = target[ids - 1, 1]
+            lmp.command("run 0 post no")
+            f = np.array(lmp.numpy.extract_atom("f"))[:, :2]
+            ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
+            out = np.zeros((2 * per, 2))
+            out[ids - 1] = f
+            ncontact = lmp.extract_compute("ncontact", 0, 0)
+        except Exception as exc:
+            raise _explain(exc, scene, num) from None
+        finally:
+            lmp.close()
+    return out[:per], out[per:], int(round(ncontact))
+
+
+def run(scene: Scene, progress: Optional[ProgressFn] = None, dump: Optional[dict] = None, workdir=None) -> RunResult:
+    """Run one scene and return its :class:`RunResult`."""
+    return LammpsRunner(progress=progress, workdir=workdir).run(scene, dump=dump)

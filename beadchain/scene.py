@@ -1,0 +1,164 @@
+"""The scene: two beams at one distance, as plain, validated data.
+
+A :class:`Scene` holds the physical parameters of MODEL.md (t, T, N, D, E_c) and
+a :class:`Protocol` with the numerical settings of one run.  Both are frozen
+dataclasses: hashable, comparable, and turned into a dict with
+:meth:`Scene.to_dict` for caching and storage.  They validate themselves on
+construction; every failure raises :class:`~beadchain.errors.ParameterError`
+naming the parameter, its value and the valid range.
+
+Units (MODEL.md): lengths in beam lengths L, stresses in Young's modulus E,
+density 1, time in L*sqrt(rho/E).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Optional
+
+from .errors import ParameterError
+
+PROTOCOLS = ("dynamic", "quasistatic")
+
+
+def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
+    if value is None:
+        if allow_none:
+            return
+        raise ParameterError(name, value, "a number is required")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "must be a real number")
+    if not math.isfinite(value):
+        raise ParameterError(name, value, "must be finite")
+    if positive and not value > 0:
+        raise ParameterError(name, value, "must be > 0")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Numerical settings of one run.  ``None`` means: chosen from the scene.
+
+    rate      strain rate d(eps)/dt, in units of sqrt(E/rho)/L.  Default: the
+              strain advances by ``rate_factor`` times the thin beam's buckling
+              strain per radian of the thin beam's slowest bending oscillation.
+    rate_factor  see ``rate`` (used only when rate is None).
+    gamma     viscous damping rate gamma (force -gamma*m*v on free nodes), in
+              units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
+              of the thin beam.
+    damping_ratio  see ``gamma`` (used only when gamma is None).
+    dt_factor timestep as a fraction of the stable limit 2/omega_max of the
+              stiffest mode (stretching, bending, or contact).
+    eps_max   largest imposed strain before the run ends as no-contact or
+              unresolved.  Default: max(0.05, 3*xi_N*(t+T)^2), at most 0.5.
+    push      the lateral force pushing each beam toward the other, uniform over
+              its free nodes, given as the mean deflection it alone gives the
+              unstrained beam, in units of that beam's thickness tau.  Removed at
+              first contact.
+    check_strain  strain between two checks of contact and outcome (and
+              between two recorded samples).  Default: eps_b(thin)/200.
+    max_steps  step budget of the run (default: what eps_max needs, plus 10%).
+    wall_limit wall-time budget of the run, in seconds.
+    protocol  'dynamic' (damped molecular dynamics) or 'quasistatic'.
+    """
+
+    rate: Optional[float] = None
+    rate_factor: float = 0.02
+    gamma: Optional[float] = None
+    damping_ratio: float = 1.0
+    dt_factor: float = 0.25
+    eps_max: Optional[float] = None
+    push: float = 0.01
+    check_strain: Optional[float] = None
+    max_steps: Optional[int] = None
+    wall_limit: float = 3600.0
+    protocol: str = "dynamic"
+
+    def __post_init__(self):
+        _finite("rate", self.rate, allow_none=True)
+        _finite("rate_factor", self.rate_factor)
+        _finite("gamma", self.gamma, positive=False, allow_none=True)
+        if self.gamma is not None and self.gamma < 0:
+            raise ParameterError("gamma", self.gamma, "must be >= 0")
+        _finite("damping_ratio", self.damping_ratio, positive=False)
+        if self.damping_ratio < 0:
+            raise ParameterError("damping_ratio", self.damping_ratio, "must be >= 0")
+        _finite("dt_factor", self.dt_factor)
+        if not self.dt_factor <= 1.0:
+            raise ParameterError("dt_factor", self.dt_factor, "must be in (0, 1] (fraction of the stable limit)")
+        _finite("eps_max", self.eps_max, allow_none=True)
+        if self.eps_max is not None and not self.eps_max < 0.9:
+            raise ParameterError("eps_max", self.eps_max, "must be in (0, 0.9)")
+        _finite("push", self.push)
+        _finite("check_strain", self.check_strain, allow_none=True)
+        if self.max_steps is not None:
+            if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
+                raise ParameterError("max_steps", self.max_steps, "must be an integer >= 1")
+        _finite("wall_limit", self.wall_limit)
+        if self.protocol not in PROTOCOLS:
+            raise ParameterError("protocol", self.protocol, f"must be one of {', '.join(PROTOCOLS)}")
+
+    def replace(self, **changes) -> "Protocol":
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Two clamped beams of thickness t < T, N segments each, centre lines D apart.
+
+    t, T   in-plane thicknesses (units of L), 0 < t < T.
+    N      segments per beam, integer >= 2.
+    D      distance between the centre lines; must exceed (t + T)/2, else the
+           beams overlap at the start.
+    Ec     contact modulus in units of E (Hertz contact stiffness); MODEL.md's
+           limit is hard contact, Ec -> infinity.
+    """
+
+    t: float
+    T: float
+    N: int
+    D: float
+    Ec: float = 1.0e4
+    protocol: Protocol = field(default_factory=Protocol)
+
+    def __post_init__(self):
+        _finite("t", self.t)
+        _finite("T", self.T)
+        if not self.t < self.T:
+            raise ParameterError("t", self.t, f"must be smaller than T = {self.T!r} (0 < t < T)")
+        if not self.T < 0.5:
+            raise ParameterError("T", self.T, "must be < 0.5 (thickness in units of the beam length)")
+        if isinstance(self.N, bool) or not isinstance(self.N, int):
+            if isinstance(self.N, float) and self.N.is_integer():
+                object.__setattr__(self, "N", int(self.N))
+            else:
+                raise ParameterError("N", self.N, "must be an integer >= 2")
+        if self.N < 2:
+            raise ParameterError("N", self.N, "must be an integer >= 2")
+        if self.N > 2000:
+            raise ParameterError("N", self.N, "must be <= 2000")
+        _finite("D", self.D)
+        contact = 0.5 * (self.t + self.T)
+        if not self.D > contact:
+            raise ParameterError(
+                "D", self.D, f"must be > (t + T)/2 = {contact:.6g}, otherwise the beams overlap at the start"
+            )
+        _finite("Ec", self.Ec)
+        if not isinstance(self.protocol, Protocol):
+            raise ParameterError("protocol", self.protocol, "must be a beadchain.Protocol")
+
+    # ------------------------------------------------------------------
+    def replace(self, **changes) -> "Scene":
+        return replace(self, **changes)
+
+    def with_protocol(self, **changes) -> "Scene":
+        return replace(self, protocol=self.protocol.replace(**changes))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Scene":
+        d = dict(d)
+        proto = d.pop("protocol", None) or {}
+        return cls(protocol=Protocol(**proto), **d)

@@ -1,0 +1,138 @@
+"""Linear theory of the discrete chain: buckling strain, frequencies, Bellini truss.
+
+Everything here is computed from MODEL.md's constants, not quoted.
+
+Buckling of a lone clamped chain.  Lateral displacements u_1..u_{N-1} of the
+free nodes (the end nodes and clamp beads do not move sideways).  Turning
+angles are phi_j = (u_{j+1} - 2 u_j + u_{j-1}) / l for j = 0..N, so the bending
+energy is (k_b / 2 l^2) |A u|^2 with A the (N+1) x (N-1) second-difference
+matrix.  A compressive force P in the segments adds -(P / 2 l) |B u|^2, with B
+the N x (N-1) first-difference matrix.  The straight chain is stable while
+k_b/l^2 A^T A - P/l B^T B is positive definite; the first P at which it fails
+is P_b = (k_b / l) mu_min, mu_min the smallest generalised eigenvalue of
+(A^T A, B^T B).  With P = k_s l eps = tau eps, eps_b = mu_min tau^2 / (12 l^2),
+so xi_N = mu_min N^2 / 12 (to leading order in tau^2; at finite strain the
+segments are shorter, l -> l (1 - eps), and eps_b (1 - eps_b) = xi_N tau^2).
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg
+
+from .model import BeamConstants, contact_stiffness
+
+
+def _difference_matrices(N: int):
+    n = N - 1
+    A = np.zeros((N + 1, n))
+    for j in range(N + 1):  # phi_j uses u_{j-1}, u_j, u_{j+1}; u_0 = u_N = 0
+        for k, c in ((j - 1, 1.0), (j, -2.0), (j + 1, 1.0)):
+            if 1 <= k <= N - 1:
+                A[j, k - 1] += c
+    B = np.zeros((N, n))
+    for s in range(N):  # segment s joins nodes s and s+1
+        if 1 <= s + 1 <= N - 1:
+            B[s, s] += 1.0
+        if 1 <= s <= N - 1:
+            B[s, s - 1] -= 1.0
+    return A, B
+
+
+@lru_cache(maxsize=None)
+def xi(N: int) -> float:
+    """xi_N: the lone clamped chain buckles at eps_b = xi_N tau^2 (leading order)."""
+    if N < 2:
+        raise ValueError("N must be >= 2")
+    A, B = _difference_matrices(N)
+    mu = scipy.linalg.eigh(A.T @ A, B.T @ B, eigvals_only=True)
+    return float(mu[0] * N * N / 12.0)
+
+
+def buckling_strain(tau: float, N: int, exact: bool = True) -> float:
+    """eps_b of a lone chain: xi_N tau^2, or with exact=True the root of eps (1 - eps) = xi_N tau^2."""
+    x = xi(N) * tau * tau
+    if not exact:
+        return x
+    if x >= 0.25:
+        return 0.5
+    return 0.5 * (1.0 - math.sqrt(1.0 - 4.0 * x))
+
+
+def bending_omegas(tau: float, N: int) -> np.ndarray:
+    """Angular frequencies of the straight, unstrained chain's lateral (bending) modes."""
+    beam = BeamConstants(tau, N)
+    A, _ = _difference_matrices(N)
+    K = beam.kb / beam.l**2 * (A.T @ A)
+    return np.sqrt(np.linalg.eigvalsh(K) / beam.mass)
+
+
+def lateral_stiffness(tau: float, N: int, eps: float = 0.0) -> np.ndarray:
+    """Lateral stiffness matrix of the free nodes of a lone chain at strain eps (linear theory).
+
+    Bending k_b/l_c^2 A^T A minus the geometric stiffness (P/l_c) B^T B of the axial
+    force P = tau eps, with the compressed segment length l_c = l (1 - eps).
+    """
+    beam = BeamConstants(tau, N)
+    A, B = _difference_matrices(N)
+    lc = beam.l * (1.0 - eps)
+    return beam.kb / lc**2 * (A.T @ A) - tau * eps / lc * (B.T @ B)
+
+
+def push_per_node(tau: float, N: int, deflection: float) -> float:
+    """Uniform lateral force per free node that bends the unstrained chain by a mean ``deflection``."""
+    n = N - 1
+    u = np.linalg.solve(lateral_stiffness(tau, N), np.ones(n))
+    return deflection / float(np.mean(u))
+
+
+def linear_deflection(tau: float, N: int, eps: float, force_per_node: float) -> float:
+    """Mean lateral deflection of a lone chain under a uniform lateral force, linear theory."""
+    u = np.linalg.solve(lateral_stiffness(tau, N, eps), np.full(N - 1, force_per_node))
+    return float(np.mean(u))
+
+
+def stretch_omega_max(tau: float, N: int) -> float:
+    """Highest axial (stretching) frequency of the chain with clamped end nodes."""
+    beam = BeamConstants(tau, N)
+    # tridiagonal k_s (2, -1) over N-1 free nodes: top eigenvalue k_s (2 + 2 cos(pi/N))
+    return math.sqrt(beam.ks / beam.mass * (2.0 + 2.0 * math.cos(math.pi / N)))
+
+
+def contact_omega(t: float, T: float, N: int, Ec: float, force: float) -> float:
+    """Frequency of a thin-thick bead pair vibrating in Hertz contact under ``force``.
+
+    The contact stiffness at the overlap where k_c delta^(3/2) = force is
+    (3/2) k_c delta^(1/2); the pair's reduced mass is m_t m_T / (m_t + m_T).
+    """
+    kc = contact_stiffness(t, T, Ec)
+    delta = (force / kc) ** (2.0 / 3.0)
+    k_eff = 1.5 * kc * math.sqrt(delta)
+    mt, mT = BeamConstants(t, N).mass, BeamConstants(T, N).mass
+    return math.sqrt(k_eff * (1.0 / mt + 1.0 / mT))
+
+
+def expected_contact_force(T: float) -> float:
+    """Upper estimate of a single bead-pair contact force: 100 E I_T / L^2 with I_T = T^3/12.
+
+    The transverse force that snaps a clamped buckled beam is of order
+    tens of E I / L^2 (Pandey et al. 2014); 100 E I / L^2 on one bead pair
+    covers the snap of the thick beam and the impact after it.
+    """
+    return 100.0 * T**3 / 12.0
+
+
+# ----------------------------------------------------------------------------
+# Bellini truss (N = 2) leading-order predictions
+# ----------------------------------------------------------------------------
+
+def bellini_dstar(t: float, T: float, N: int = 2) -> float:
+    """Leading-order D* = (t + T)(1/2 + sqrt(xi/2)) (MODEL.md, Bellini-truss pair)."""
+    return (t + T) * (0.5 + math.sqrt(xi(N) / 2.0))
+
+
+def bellini_eps_star(t: float, T: float, N: int = 2) -> float:
+    """Leading-order strain of the pitchfork, eps* = xi (t + T)^2."""
+    return xi(N) * (t + T) ** 2

@@ -1,0 +1,23 @@
+import numpy as np
+import pytest
+
+import beadchain as bc
+
+
+@pytest.fixture(scope="session")
+def example_pair():
+    """The paper's example pair thicknesses."""
+    return 0.026, 0.072
+
+
+def kink(N: int, x0: float, node: int, phi: float) -> np.ndarray:
+    """A straight chain with one turning angle phi at node j = node (beads -1..N+1)."""
+    from beadchain.model import chain_positions
+
+    r = chain_positions(N, x0)
+    k = node + 1
+    pivot = r[k].copy()
+    c, s = np.cos(phi), np.sin(phi)
+    rot = np.array([[c, -s], [s, c]])
+    r[k + 1:] = (r[k + 1:] - pivot) @ rot.T + pivot
+    return r

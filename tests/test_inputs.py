@@ -1,0 +1,61 @@
+"""Rendered inputs hold only what the scene needs, and run unchanged in a plain lmp binary."""
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import beadchain as bc
+from beadchain.cli import main
+from beadchain.inputs import render
+
+
+def _texts(**kw):
+    return render(bc.Scene(0.026, 0.072, 4, 0.12), {"input": "in", "data": "d", "table": "tb", "series": "s"}, **kw)
+
+
+def test_no_dump_unless_asked():
+    assert "dump" not in _texts()["input"]
+    assert "dump" in _texts(dump={"path": "traj.dump", "every": 10})["input"]
+
+
+def test_contact_only_between_beams():
+    inp = _texts()["input"]
+    assert "exclude molecule/intra all" in inp
+    assert inp.count("pair_style") == 1 and "granular" in inp
+
+
+def test_data_file_topology():
+    data = _texts()["data"]
+    assert "14 atoms" in data  # 2 x (N + 3)
+    assert "12 bonds" in data  # 2 x (N + 2)
+    assert "20 angles" in data  # 2 x (N + 1) x (cosine + table part)
+
+
+def test_dynamic_input_has_no_minimiser_and_vice_versa():
+    dyn = _texts()["input"]
+    assert "fix             integrate free nve" in dyn and "min_style" not in dyn
+    qs = render(bc.Scene(0.026, 0.072, 4, 0.12, protocol=bc.Protocol(protocol="quasistatic")),
+                {"input": "in", "data": "d", "table": "tb", "series": "s"})["input"]
+    assert "min_style" in qs and "fix             integrate" not in qs and "move linear" not in qs
+
+
+def _lmp_binary():
+    exe = Path(sys.executable).with_name("lmp")
+    return str(exe) if exe.exists() else shutil.which("lmp")
+
+
+@pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
+def test_written_input_runs_in_plain_lmp(tmp_path):
+    args = ["--t", "0.026", "--T", "0.072", "--N", "2", "--D", "0.10"]
+    res = CliRunner().invoke(main, ["run", *args, "--write-input", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "HOWTO.txt").read_text().strip().count("\n") == 0
+    out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    m = re.search(r"beadchain outcome: state (\d)", out.stdout)
+    assert m and m.group(1) == "1"  # thick, as the Python runner says
+    assert bc.run(bc.Scene(0.026, 0.072, 2, 0.10)).outcome == "thick"

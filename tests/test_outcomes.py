@@ -1,0 +1,64 @@
+"""Outcomes on both sides of D* (dynamic protocol, default settings), and no-contact."""
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import beadchain as bc
+from beadchain import theory
+from beadchain.cli import main
+
+
+@pytest.mark.parametrize("N,D,expected", [(2, 0.10, "thick"), (2, 0.14, "thin"), (62, 0.12, "thick"), (62, 0.18, "thin")])
+def test_outcome_both_sides(example_pair, N, D, expected):
+    t, T = example_pair
+    r = bc.run(bc.Scene(t, T, N, D))
+    assert r.outcome == expected
+    assert 0 < r.eps_contact <= r.eps_snap <= r.eps_decided
+    # stopped once certain: not run on to eps_max
+    assert r.eps_decided < 0.5 * r.numerics["eps_max"]
+    s = r.series
+    # the snapped beam's deflection changed sign; the other kept the side the pair ended on
+    if expected == "thick":
+        assert s[:, 2].min() < 0 < s[-1, 2] and s[-1, 1] > 0
+    else:
+        assert s[-1, 1] < 0 and s[-1, 2] < 0
+    # contact only after both beams deflected toward each other
+    first = np.argmax(s[:, 3] > 0)
+    assert s[first, 1] > 0 and s[first, 2] < 0
+
+
+def test_far_apart_is_no_contact(example_pair):
+    t, T = example_pair
+    r = bc.run(bc.Scene(t, T, 2, 0.5, protocol=bc.Protocol(eps_max=0.02)))
+    assert r.outcome == "no-contact"
+    assert r.eps_contact is None and r.eps_snap is None
+    # both beams buckled freely toward each other and stayed apart
+    assert r.series[-1, 1] > 0 > r.series[-1, 2]
+    assert r.series[-1, 0] >= 0.02 * 0.999
+
+
+def test_contact_before_thick_buckles_is_thick(example_pair):
+    """Small D: contact below the thick beam's eps_b; contact sets its direction (+x)."""
+    t, T = example_pair
+    r = bc.run(bc.Scene(t, T, 2, 0.09))
+    assert r.eps_contact < theory.buckling_strain(T, 2)
+    assert r.outcome == "thick"
+
+
+def test_cli_json_keys(example_pair):
+    t, T = example_pair
+    res = CliRunner().invoke(main, ["run", "--t", str(t), "--T", str(T), "--N", "2", "--D", "0.10", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    for key in ("outcome", "eps_contact", "eps_snap", "steps", "dt", "wall_s"):
+        assert key in d
+    assert d["outcome"] == "thick" and d["steps"] > 0
+
+
+def test_cli_text_output(example_pair):
+    t, T = example_pair
+    res = CliRunner().invoke(main, ["run", "--t", str(t), "--T", str(T), "--N", "2", "--D", "0.14"])
+    assert res.exit_code == 0, res.output
+    assert "outcome      thin" in res.output and "limited by" in res.output
