@@ -147,6 +147,48 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     click.echo(f"wall_s       {result.wall_s:.2f}")
 
 
+@main.command("dstar")
+@scene_options(with_D=False)
+@click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L.")
+@click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section).")
+@click.option("--guess", type=float, default=None, help="First D to try. [default: (t+T)(1/2 + sqrt(xi_N/2))]")
+@click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
+@click.option("--no-cache", is_flag=True, help="Do not read or write the run cache.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, runs, wall_s, ...); progress stays on stderr.")
+def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
+    """Find the critical distance D* for (t, T, N) by bracketing and multi-section.
+
+    Starts near the Bellini-truss estimate, expands until the low end gives
+    'thick' and the high end 'thin', then shrinks the bracket by workers+1 per
+    round until it is narrower than --tol.  Cases without a clean thick->thin
+    switch are reported as errors, never turned into a number.
+    """
+    from .dstar import default_cache_path, find_dstar
+
+    try:
+        scene = build_scene(kw, D=kw["t"] + kw["T"])
+        cache = None if no_cache else (cache_path or default_cache_path())
+
+        def progress(info):
+            lo = "-" if info["lo"] is None else f"{info['lo']:.6g}"
+            hi = "-" if info["hi"] is None else f"{info['hi']:.6g}"
+            click.echo(f"round {info['round']}: {info['runs']} runs, bracket [{lo}, {hi}]", err=True)
+
+        res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
+                         workers=workers, guess=guess, cache=cache, progress=progress)
+    except BeadchainError as exc:
+        _fail(exc)
+    if as_json:
+        click.echo(json.dumps(res.to_dict()))
+        return
+    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
+    click.echo(f"D*        {res.dstar:.6g} +- {res.err:.2g}  (lambda = D*/(t+T) = {res.lam:.5g})")
+    click.echo(f"bracket   [{res.lo:.6g} {res.lo_run['outcome']}, {res.hi:.6g} {res.hi_run['outcome']}]")
+    click.echo(f"eps_snap  {fmt(res.lo_run.get('eps_snap'))} (low end), {fmt(res.hi_run.get('eps_snap'))} (high end)")
+    click.echo(f"runs      {len(res.runs)} in {res.rounds} rounds, wall {res.wall_s:.1f} s")
+    click.echo(f"error     {res.err_note}")
+
+
 @main.command("theory")
 @click.option("--N", "N", type=int, required=True, help="Segments per beam (integer >= 2).")
 @click.option("--t", "t", type=float, default=None, help="Thin beam thickness (optional: adds buckling strains and Bellini predictions).")

@@ -17,7 +17,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from . import __version__
+from . import __version__, theory
 from .model import BeamConstants
 from .numerics import Numerics, resolve
 from .scene import Scene
@@ -30,10 +30,24 @@ TABLE_NAME = "bending.table"
 SERIES_NAME = "series.txt"
 
 
+def template_dir() -> Path:
+    """The folder of the Jinja2 templates.
+
+    Installed, they are the package data ``beadchain.lammps_templates`` (mapped from the
+    repository's top-level ``lammps_templates/``); in a source checkout that is not
+    installed (or shadows the installed package) they are read from that folder directly.
+    """
+    try:
+        found = Path(str(resources.files("beadchain.lammps_templates")))
+        if (found / "scene.in.j2").is_file():
+            return found
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parent.parent / "lammps_templates"
+
+
 def _environment() -> jinja2.Environment:
-    loader = jinja2.FunctionLoader(
-        lambda name: resources.files("beadchain.lammps_templates").joinpath(name).read_text()
-    )
+    loader = jinja2.FileSystemLoader(str(template_dir()))
     return jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
 
 
@@ -47,16 +61,31 @@ class Topology:
     ids: dict
 
 
-def build_topology(scene: Scene) -> Topology:
+def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
+    """Lateral offsets of the free nodes at the start: each beam's static (linear) response to
+    its push at eps = 0, so the run starts at rest in equilibrium instead of with a sudden load.
+
+    This also keeps every turning angle away from exactly 0: LAMMPS's angle table reads one
+    entry past its end at theta = 180 degrees exactly (angle_table.cpp, uf_lookup).
+    """
+    out = []
+    for tau, f in ((scene.t, numerics.push_thin), (scene.T, -numerics.push_thick)):
+        u = np.linalg.solve(theory.lateral_stiffness(tau, scene.N), np.full(scene.N - 1, f))
+        out.append(np.concatenate([[0.0, 0.0], u, [0.0, 0.0]]))
+    return tuple(out)
+
+
+def build_topology(scene: Scene, numerics: Numerics | None = None) -> Topology:
     N = scene.N
     per = N + 3
     atoms, bonds, angles = [], [], []
     ids = {}
+    offsets = initial_offsets(scene, numerics or resolve(scene))
     for b, (tau, x0, mol) in enumerate(((scene.t, -0.5 * scene.D, 1), (scene.T, 0.5 * scene.D, 2))):
         first = b * per + 1  # atom ID of j = -1
         for k in range(per):
             j = k - 1
-            atoms.append(dict(id=first + k, type=mol, mol=mol, x=x0, y=-0.5 + j / N, diameter=tau))
+            atoms.append(dict(id=first + k, type=mol, mol=mol, x=x0 + offsets[b][k], y=-0.5 + j / N, diameter=tau))
         for k in range(per - 1):
             bonds.append((mol, first + k, first + k + 1))
         for k in range(1, per - 1):  # angle centred on node j = k - 1 = 0..N
@@ -97,7 +126,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
            numerics: Numerics | None = None) -> dict:
     """Render the three files' texts; ``files`` names them as the input script refers to them."""
     num = numerics or resolve(scene)
-    topo = build_topology(scene)
+    topo = build_topology(scene, num)
     thin, thick = BeamConstants(scene.t, scene.N), BeamConstants(scene.T, scene.N)
     title = f"t={scene.t:g} T={scene.T:g} N={scene.N} D={scene.D:g} Ec={scene.Ec:g}"
     env = _environment()
@@ -109,7 +138,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
     ctx = dict(
         version=__version__,
         energy_scale=S,
-        fire_tmax=3.0,
+        fire_tmax=1.0,
         title=title,
         s=scene,
         p=p,

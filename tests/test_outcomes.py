@@ -62,3 +62,20 @@ def test_cli_text_output(example_pair):
     res = CliRunner().invoke(main, ["run", "--t", str(t), "--T", str(T), "--N", "2", "--D", "0.14"])
     assert res.exit_code == 0, res.output
     assert "outcome      thin" in res.output and "limited by" in res.output
+
+
+@pytest.mark.parametrize("N,D", [(2, 0.10), (2, 0.14), (4, 0.10), (4, 0.14)])
+def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
+    """Two protocols, one model: same outcome, contact and snap strains within 2%."""
+    t, T = example_pair
+    dyn = bc.run(bc.Scene(t, T, N, D))
+    qs = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic")))
+    assert qs.outcome == dyn.outcome
+    assert qs.eps_contact == pytest.approx(dyn.eps_contact, rel=0.02)
+    if dyn.eps_contact > theory.buckling_strain(T, N):
+        # a real snap of buckled beams: the two protocols agree on where it happens
+        assert qs.eps_snap == pytest.approx(dyn.eps_snap, rel=0.02)
+    else:
+        # contact before the thick beam buckles: contact pushes it over (MODEL.md: rate-sensitive);
+        # quasi-statically at once, dynamically a little later
+        assert qs.eps_contact <= qs.eps_snap <= dyn.eps_snap

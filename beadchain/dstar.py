@@ -1,0 +1,255 @@
+"""Finding D*: bracketing from a first guess, then parallel multi-section on D.
+
+The search only needs an outcome function D -> RunResult-like dict (keys
+``outcome``, ``eps_contact``, ``eps_snap``, ``wall_s``); :func:`find_dstar`
+uses LAMMPS runs, the tests use cheap stand-ins.  Each round evaluates K
+distances at once (one process, one LAMMPS instance each), so a round shrinks
+the bracket by K + 1.
+
+Rules:
+- ``thick`` at D is a valid low end, ``thin`` a valid high end;
+- ``no-contact`` means D is too large: come down (it is never a high end);
+- ``unresolved`` means eps_max was too small: the run is repeated with eps_max
+  doubled (up to 0.5), after that the search stops with SearchError;
+- ``apart``, or a thick/thin pattern that is not one clean switch, stops the
+  search with SearchError: such a case is reported, never turned into a number.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence
+
+from . import theory
+from .errors import ParameterError, SearchError
+from .scene import Protocol, Scene
+
+OutcomeFn = Callable[[Sequence[float]], List[dict]]
+
+
+@dataclass
+class DstarResult:
+    t: float
+    T: float
+    N: int
+    dstar: float
+    lo: float
+    hi: float
+    err: float  # bracket half-width (the protocol's systematic error is not included: see err_note)
+    err_note: str
+    lo_run: dict
+    hi_run: dict
+    runs: List[dict] = field(default_factory=list)
+    rounds: int = 0
+    wall_s: float = 0.0
+    protocol: dict = field(default_factory=dict)
+
+    @property
+    def lam(self) -> float:
+        return self.dstar / (self.t + self.T)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["lambda"] = self.lam
+        return d
+
+
+def first_guess(t: float, T: float, N: int) -> float:
+    """A starting D near the expected D*: the Bellini-truss form with this chain's xi_N."""
+    lam = 0.5 + math.sqrt(theory.xi(N) / 2.0)
+    return max(lam * (t + T), 0.5 * (t + T) * 1.05)
+
+
+class Searcher:
+    """Bracketing and multi-section with an outcome function that evaluates several D at once."""
+
+    def __init__(self, evaluate: OutcomeFn, dmin: float, tol: float, workers: int = 1,
+                 progress: Optional[Callable[[dict], None]] = None, max_rounds: int = 60):
+        if not tol > 0:
+            raise ParameterError("tol", tol, "must be > 0")
+        if workers < 1:
+            raise ParameterError("workers", workers, "must be an integer >= 1")
+        self.evaluate = evaluate
+        self.dmin = dmin
+        self.tol = tol
+        self.K = int(workers)
+        self.progress = progress
+        self.max_rounds = max_rounds
+        self.runs: Dict[float, dict] = {}
+        self.rounds = 0
+
+    def _eval(self, Ds: Sequence[float]) -> None:
+        todo = [D for D in Ds if D not in self.runs]
+        if not todo:
+            return
+        self.rounds += 1
+        if self.rounds > self.max_rounds:
+            raise SearchError(f"D* search did not converge in {self.max_rounds} rounds")
+        for D, res in zip(todo, self.evaluate(todo)):
+            self.runs[D] = dict(res, D=D)
+        if self.progress is not None:
+            lo, hi = self._bracket()
+            self.progress(dict(round=self.rounds, runs=len(self.runs), lo=lo, hi=hi))
+
+    def _sorted(self):
+        return sorted(self.runs.items())
+
+    def _bracket(self):
+        """The tightest (lo, hi) with lo thick and hi thin, checking the pattern is one clean switch."""
+        seq = [(D, r["outcome"]) for D, r in self._sorted() if r["outcome"] in ("thick", "thin")]
+        lo = max((D for D, o in seq if o == "thick"), default=None)
+        hi = min((D for D, o in seq if o == "thin"), default=None)
+        return lo, hi
+
+    def _check_clean(self):
+        for D, r in self._sorted():
+            if r["outcome"] == "apart":
+                raise SearchError(f"at D = {D:.6g} both beams flipped away from each other (apart): no clean thick->thin switch")
+            if r["outcome"] == "unresolved":
+                raise SearchError(f"at D = {D:.6g} the beams touched but nothing snapped by eps_max; raise --eps-max")
+        seq = [(D, r["outcome"]) for D, r in self._sorted() if r["outcome"] in ("thick", "thin")]
+        switches = sum(1 for (_, a), (_, b) in zip(seq, seq[1:]) if a != b)
+        if switches > 1 or (seq and switches == 1 and seq[0][1] != "thick"):
+            pattern = ", ".join(f"{D:.5g}:{o}" for D, o in seq)
+            raise SearchError(f"outcomes do not switch cleanly from thick to thin with D ({pattern})")
+        nc = [D for D, r in self.runs.items() if r["outcome"] == "no-contact"]
+        thin = [D for D, r in self.runs.items() if r["outcome"] == "thin"]
+        if nc and thin and min(nc) < max(thin):
+            raise SearchError("no-contact below a thin outcome: the runs are inconsistent (check the push and eps_max)")
+
+    def search(self, guess: float) -> tuple:
+        K = self.K
+        spread = [guess * (1.0 + 0.1 * (i - (K - 1) / 2.0)) for i in range(K)]
+        self._eval([max(D, self.dmin) for D in spread])
+        # ---- bracketing
+        while True:
+            self._check_clean()
+            lo, hi = self._bracket()
+            if lo is not None and hi is not None:
+                break
+            Ds = [D for D, _ in self._sorted()]
+            nc = [D for D, r in self.runs.items() if r["outcome"] == "no-contact"]
+            if lo is None:
+                # everything so far is thin (or no contact): go down toward contact distance
+                base = min(Ds)
+                if base <= self.dmin * 1.0000001:
+                    raise SearchError(
+                        f"even at D = {base:.6g}, just above (t+T)/2, the thick beam does not snap: no D* above contact"
+                    )
+                new = [max(self.dmin, base / 1.3 ** (i + 1)) for i in range(K)]
+            else:
+                # only thick so far, or thick below no-contact
+                top = max(D for D, r in self.runs.items() if r["outcome"] == "thick")
+                if nc and min(nc) > top:
+                    ceiling = min(nc)
+                    new = [top + (ceiling - top) * (i + 1) / (K + 1) for i in range(K)]
+                else:
+                    new = [top * 1.3 ** (i + 1) for i in range(K)]
+            self._eval(sorted(set(new)))
+        # ---- multi-section
+        while hi - lo > self.tol:
+            new = [lo + (hi - lo) * (i + 1) / (K + 1) for i in range(K)]
+            self._eval(new)
+            self._check_clean()
+            lo, hi = self._bracket()
+        return lo, hi
+
+
+# ----------------------------------------------------------------------------
+# LAMMPS-backed evaluation, parallel over processes, with a cache of finished runs
+# ----------------------------------------------------------------------------
+
+def _run_one(scene_dict: dict) -> dict:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .runner import run
+
+    scene = Scene.from_dict(scene_dict)
+    res = run(scene)
+    return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
+                wall_s=res.wall_s, steps=res.steps)
+
+
+class RunCache:
+    """Finished runs by scene, in an append-only JSON-lines file (safe to interrupt)."""
+
+    def __init__(self, path: Optional[Path]):
+        self.path = Path(path) if path else None
+        self.data: Dict[str, dict] = {}
+        if self.path and self.path.exists():
+            for line in self.path.read_text().splitlines():
+                try:
+                    rec = json.loads(line)
+                    self.data[rec["key"]] = rec["result"]
+                except (ValueError, KeyError):
+                    continue  # a line cut short by a kill: ignore it
+
+    @staticmethod
+    def key(scene: Scene) -> str:
+        return json.dumps(scene.to_dict(), sort_keys=True)
+
+    def get(self, scene: Scene) -> Optional[dict]:
+        return self.data.get(self.key(scene))
+
+    def put(self, scene: Scene, result: dict):
+        k = self.key(scene)
+        self.data[k] = result
+        if self.path:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with open(self.path, "a") as fh:
+                fh.write(json.dumps({"key": k, "result": result}) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+
+
+def default_cache_path() -> Path:
+    root = os.environ.get("BEADCHAIN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "beadchain")
+    return Path(root) / "runs.jsonl"
+
+
+def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional[Protocol] = None,
+               Ec: float = 1e4, workers: int = 1, guess: Optional[float] = None,
+               cache: Optional[Path] = None, progress=None) -> DstarResult:
+    """D* for (t, T, N) by bracketing and multi-section with real runs."""
+    protocol = protocol or Protocol()
+    Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=protocol)  # validates everything but D
+    dmin = 0.5 * (t + T) * (1.0 + 1e-6)
+    store = RunCache(cache)
+    start = time.perf_counter()
+    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+
+    def evaluate(Ds):
+        scenes = [Scene(t=t, T=T, N=N, D=float(D), Ec=Ec, protocol=protocol) for D in Ds]
+        out: List[Optional[dict]] = [store.get(s) for s in scenes]
+        todo = [i for i, r in enumerate(out) if r is None]
+        dicts = [scenes[i].to_dict() for i in todo]
+        results = list(pool.map(_run_one, dicts)) if pool else [_run_one(d) for d in dicts]
+        for i, r in zip(todo, results):
+            if r["outcome"] == "unresolved" and (protocol.eps_max or 0) < 0.5:
+                from .numerics import resolve
+
+                bigger = min(0.5, 2.0 * resolve(scenes[i]).eps_max)
+                retry = scenes[i].with_protocol(eps_max=bigger)
+                r = store.get(retry) or _run_one(retry.to_dict())
+                store.put(retry, r)
+            store.put(scenes[i], r)
+            out[i] = r
+        return out
+
+    try:
+        searcher = Searcher(evaluate, dmin=dmin, tol=tol, workers=workers, progress=progress)
+        lo, hi = searcher.search(guess or first_guess(t, T, N))
+    finally:
+        if pool:
+            pool.shutdown()
+    runs = [r for _, r in sorted(searcher.runs.items())]
+    return DstarResult(
+        t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo),
+        err_note="bracket half-width only; the protocol's systematic error (rate, dt, Ec) is not yet measured",
+        lo_run=searcher.runs[lo], hi_run=searcher.runs[hi], runs=runs, rounds=searcher.rounds,
+        wall_s=time.perf_counter() - start, protocol=asdict(protocol),
+    )

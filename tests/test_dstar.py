@@ -1,0 +1,80 @@
+"""D* search logic on cheap stand-in outcome functions, and one real N = 2 search."""
+import pytest
+
+import beadchain as bc
+from beadchain.dstar import Searcher, find_dstar
+from beadchain.errors import SearchError
+
+
+def standin(dstar, contact_limit=None, unresolved_above=None, apart_at=None):
+    def outcome(D):
+        if contact_limit is not None and D > contact_limit:
+            return "no-contact"
+        if unresolved_above is not None and D > unresolved_above:
+            return "unresolved"
+        if apart_at is not None and abs(D - apart_at) < 0.01:
+            return "apart"
+        return "thick" if D < dstar else "thin"
+
+    def evaluate(Ds):
+        return [dict(outcome=outcome(D), eps_contact=0.01, eps_snap=0.02, wall_s=0.0) for D in Ds]
+
+    return evaluate
+
+
+@pytest.mark.parametrize("K", [1, 2, 4])
+@pytest.mark.parametrize("guess", [0.05, 0.144, 0.4])
+def test_brackets_and_converges(K, guess):
+    s = Searcher(standin(0.1442), dmin=0.049, tol=1e-4, workers=K)
+    lo, hi = s.search(guess)
+    assert lo < 0.1442 <= hi and hi - lo <= 1e-4
+    assert s.runs[lo]["outcome"] == "thick" and s.runs[hi]["outcome"] == "thin"
+
+
+def test_multisection_K_reaches_same_bracket_in_fewer_rounds():
+    rounds = {}
+    for K in (1, 2, 4):
+        s = Searcher(standin(0.1442), dmin=0.049, tol=1e-4, workers=K)
+        lo, hi = s.search(0.14)
+        assert lo < 0.1442 <= hi and hi - lo <= 1e-4
+        rounds[K] = s.rounds
+    assert rounds[4] < rounds[2] < rounds[1]
+
+
+def test_no_contact_above_comes_down():
+    # only thick below 0.15, no-contact above 0.16: the thin window is narrow
+    s = Searcher(standin(0.15, contact_limit=0.16), dmin=0.049, tol=1e-4, workers=2)
+    lo, hi = s.search(0.10)
+    assert lo < 0.15 <= hi < 0.16
+
+
+def test_unresolved_is_reported():
+    s = Searcher(standin(0.30, unresolved_above=0.2), dmin=0.049, tol=1e-4)
+    with pytest.raises(SearchError, match="eps-max"):
+        s.search(0.19)
+
+
+def test_apart_is_reported_not_folded():
+    s = Searcher(standin(0.144, apart_at=0.144), dmin=0.049, tol=1e-4)
+    with pytest.raises(SearchError, match="apart"):
+        s.search(0.144)
+
+
+def test_unclean_switch_is_reported():
+    def evaluate(Ds):
+        return [dict(outcome="thin" if 0.11 < D < 0.12 or D > 0.2 else "thick", wall_s=0.0) for D in Ds]
+
+    s = Searcher(evaluate, dmin=0.049, tol=1e-4, workers=4)
+    with pytest.raises(SearchError, match="switch"):
+        s.search(0.12)
+
+
+def test_real_n2_search(tmp_path):
+    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"
+    assert res.hi - res.lo <= 2e-3
+    assert 0.10 < res.dstar < 0.14  # the issue's outcomes bound it
+    # a repeated search reruns nothing: every run comes from the cache
+    again = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    assert again.dstar == res.dstar
+    assert again.wall_s < 0.2 * res.wall_s
