@@ -189,6 +189,76 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
     click.echo(f"error     {res.err_note}")
 
 
+@main.command("inspect")
+@click.argument("path", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Folder for the figures. [default: PATH's folder / <name>-figures]")
+@click.option("--no-animation", is_flag=True, help="Skip the GIF (and MP4 where ffmpeg exists).")
+@click.option("--json", "as_json", is_flag=True, help="Print the re-derived outcome and snap shapes as JSON.")
+def inspect_cmd(path, out_dir, no_animation, as_json):
+    """Read a trajectory written by `beadchain run --dump PATH` (with MDAnalysis), re-derive
+    the outcome, eps_c and eps_s from it, classify the snap shape, and draw the beam shapes,
+    the centre nodes and the mean deflections against strain, and an animation."""
+    from .inspect import Trajectory
+
+    try:
+        traj = Trajectory(path)
+    except FileNotFoundError as exc:
+        _fail(BeadchainError(f"{exc}; inspect needs the .json file that `beadchain run --dump` writes beside the dump"))
+    d = traj.derive()
+    shape = traj.snap_shape()
+    out = Path(out_dir) if out_dir else Path(path).with_name(Path(path).stem + "-figures")
+    figs = traj.figures(out, animation=not no_animation)
+    if as_json:
+        click.echo(json.dumps(dict(derived=d, snap_shape=shape, figures={k: str(v) for k, v in figs.items()})))
+        return
+    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
+    click.echo(f"outcome      {d['outcome']}  (from the trajectory)")
+    click.echo(f"eps_contact  {fmt(d['eps_contact'])}")
+    click.echo(f"eps_snap     {fmt(d['eps_snap'])}")
+    for name, e in shape.items():
+        kind = e["shape"] or "n/a (N = 2: no antisymmetric mode)"
+        click.echo(f"{name:5s} beam before the snap: {kind}; eps = {e['eps']:.5g} vs Pandey 6.73 tau^2 = {e['pandey_eps']:.5g}")
+    for k, v in figs.items():
+        click.echo(f"figure       {k}: {v}")
+
+
+@main.command("pitchfork")
+@scene_options(with_D=False)
+@click.option("--dstar", "dstar_value", type=float, default=None, help="D* to centre on. [default: found with `dstar` at --tol]")
+@click.option("--tol", type=float, default=1e-4, show_default=True, help="Tolerance of the D* search when --dstar is not given.")
+@click.option("--delta", type=float, default=0.01, show_default=True, help="Relative offset: runs at D*(1 - delta) and D*(1 + delta).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="pitchfork", show_default=True, help="Folder for trajectories and the figure.")
+def pitchfork_cmd(dstar_value, tol, delta, out_dir, **kw):
+    """Runs at D*(1 -+ delta) and plots the mean position <x> = (x_1 + x_2)/2 of the two
+    centre nodes against strain: tracking each other, then branching (paper's Fig. 5c)."""
+    from .dstar import default_cache_path, find_dstar
+    from .inspect import Trajectory
+    from .plots import pitchfork_figure
+    from .runner import LammpsRunner
+
+    try:
+        scene = build_scene(kw, D=kw["t"] + kw["T"])
+        if not 0 < delta < 0.5:
+            raise BeadchainError(f"invalid delta = {delta!r}: must be in (0, 0.5)")
+        if dstar_value is None:
+            dstar_value = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
+                                     cache=default_cache_path()).dstar
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        trajs, labels = [], []
+        for sign in (-1, 1):
+            D = dstar_value * (1 + sign * delta)
+            path = out / f"D{D:.6f}.lammpstrj"
+            res = LammpsRunner().run(scene.replace(D=D), dump={"path": str(path)})
+            trajs.append(Trajectory(path))
+            labels.append(f"D = {D:.5f} ({res.outcome})")
+        fig = pitchfork_figure(trajs, labels, out / "pitchfork.png")
+    except BeadchainError as exc:
+        _fail(exc)
+    click.echo(f"D* = {dstar_value:.6g}; runs: {', '.join(labels)}")
+    click.echo(f"figure: {fig}")
+
+
 @main.command("theory")
 @click.option("--N", "N", type=int, required=True, help="Segments per beam (integer >= 2).")
 @click.option("--t", "t", type=float, default=None, help="Thin beam thickness (optional: adds buckling strains and Bellini predictions).")

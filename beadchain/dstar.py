@@ -166,10 +166,10 @@ class Searcher:
 
 def _run_one(scene_dict: dict) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from .runner import run
+    from .runner import LammpsRunner
 
     scene = Scene.from_dict(scene_dict)
-    res = run(scene)
+    res = LammpsRunner(reuse_approach=scene.protocol.protocol == "dynamic").run(scene)
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
                 wall_s=res.wall_s, steps=res.steps)
 

@@ -75,7 +75,9 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
     return tuple(out)
 
 
-def build_topology(scene: Scene, numerics: Numerics | None = None) -> Topology:
+def build_topology(scene: Scene, numerics: Numerics | None = None, start: dict | None = None) -> Topology:
+    """Beads, bonds, angles and ID ranges.  ``start`` (from beadchain.approach) gives
+    positions relative to each beam's centre line and velocities, in atom-ID order."""
     N = scene.N
     per = N + 3
     atoms, bonds, angles = [], [], []
@@ -85,7 +87,11 @@ def build_topology(scene: Scene, numerics: Numerics | None = None) -> Topology:
         first = b * per + 1  # atom ID of j = -1
         for k in range(per):
             j = k - 1
-            atoms.append(dict(id=first + k, type=mol, mol=mol, x=x0 + offsets[b][k], y=-0.5 + j / N, diameter=tau))
+            a = dict(id=first + k, type=mol, mol=mol, x=x0 + offsets[b][k], y=-0.5 + j / N, diameter=tau, vx=0.0, vy=0.0)
+            if start is not None:
+                i = first + k - 1
+                a.update(x=x0 + start["rel"][i, 0], y=start["rel"][i, 1], vx=start["vel"][i, 0], vy=start["vel"][i, 1])
+            atoms.append(a)
         for k in range(per - 1):
             bonds.append((mol, first + k, first + k + 1))
         for k in range(1, per - 1):  # angle centred on node j = k - 1 = 0..N
@@ -123,10 +129,14 @@ def box(scene: Scene) -> dict:
 
 
 def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | None = None,
-           numerics: Numerics | None = None) -> dict:
-    """Render the three files' texts; ``files`` names them as the input script refers to them."""
+           numerics: Numerics | None = None, start: dict | None = None) -> dict:
+    """Render the three files' texts; ``files`` names them as the input script refers to them.
+
+    ``start`` = {"eps": eps0, "rel": ..., "vel": ...} starts the run from a saved state
+    before contact (see beadchain.approach); default: eps = 0, at rest.
+    """
     num = numerics or resolve(scene)
-    topo = build_topology(scene, num)
+    topo = build_topology(scene, num, start)
     thin, thick = BeamConstants(scene.t, scene.N), BeamConstants(scene.T, scene.N)
     title = f"t={scene.t:g} T={scene.T:g} N={scene.N} D={scene.D:g} Ec={scene.Ec:g}"
     env = _environment()
@@ -137,6 +147,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
     S = energy_scale(scene) if num.protocol == "quasistatic" else 1.0
     ctx = dict(
         version=__version__,
+        eps0=0.0 if start is None else float(start["eps"]),
         energy_scale=S,
         fire_tmax=1.0,
         title=title,
@@ -160,7 +171,8 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         dump=dump,
     )
     data = env.get_template("beads.data.j2").render(
-        title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene)
+        title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene),
+        velocities=start is not None,
     )
     table = env.get_template("bending.table.j2").render(
         tables=[
@@ -173,7 +185,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
 
 
 def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | None = None,
-                 numerics: Numerics | None = None) -> dict:
+                 numerics: Numerics | None = None, start: dict | None = None) -> dict:
     """Write input, data and table files into ``folder``; returns their paths.
 
     File names inside the input are relative to ``folder`` when standalone
@@ -191,7 +203,7 @@ def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | Non
         names = {key: path.name for key, path in paths.items()}
     else:
         names = {key: str(path.resolve()) for key, path in paths.items()}
-    texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics)
+    texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics, start=start)
     for key, text in texts.items():
         paths[key].write_text(text)
     return paths

@@ -43,6 +43,9 @@ class Numerics:
         return asdict(self)
 
 
+MIN_CHECK_STEPS = 100
+
+
 def default_eps_max(scene: Scene) -> float:
     x = 3.0 * theory.xi(scene.N) * (scene.t + scene.T) ** 2
     return min(0.5, max(0.05, x))
@@ -75,7 +78,11 @@ def resolve(scene: Scene) -> Numerics:
 
     eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
     check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
+    # a check evaluates the contact count and the outcome variables (about 10 us): at least
+    # MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
     check_every = max(1, int(round(check_strain / (rate * dt))))
+    if p.check_strain is None:
+        check_every = max(MIN_CHECK_STEPS, check_every)
     needed = int(math.ceil(eps_max / (rate * dt)))
     max_steps = p.max_steps if p.max_steps is not None else int(needed * 1.1) + check_every
     # kinetic energy can never exceed the work done by the drivers, which is below

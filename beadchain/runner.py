@@ -64,10 +64,12 @@ class LammpsRunner:
     ``workdir`` keeps the input files (default: a temporary folder).
     """
 
-    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, chunks: int = 50):
+    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, chunks: int = 50,
+                 reuse_approach: bool = False):
         self.progress = progress
         self.workdir = workdir
         self.chunks = chunks
+        self.reuse_approach = reuse_approach
 
     # ------------------------------------------------------------------
     def run(self, scene: Scene, dump: Optional[dict] = None) -> RunResult:
@@ -82,12 +84,21 @@ class LammpsRunner:
 
     def _run_in(self, scene: Scene, folder: Path, dump: Optional[dict]) -> RunResult:
         num = resolve(scene)
+        start = time.perf_counter()
+        begin = None
         if dump is not None:
             dump = dict(dump)
             dump["path"] = str(Path(dump["path"]).resolve())
             dump.setdefault("every", num.check_every)
-        paths = write_inputs(scene, folder, standalone=False, dump=dump, numerics=num)
-        start = time.perf_counter()
+        elif self.reuse_approach:
+            from .approach import start_for
+
+            begin = start_for(scene)
+            if begin == "no-contact":
+                return RunResult(scene=scene, outcome="no-contact", eps_contact=None, eps_snap=None,
+                                 eps_decided=None, steps=0, dt=num.dt, dt_limit=num.dt_limit,
+                                 wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=None)
+        paths = write_inputs(scene, folder, standalone=False, dump=dump, numerics=num, start=begin)
         lmp = new_instance()
         try:
             outcome, eps_c, steps = self._drive(lmp, scene, num, paths, start)
@@ -102,6 +113,12 @@ class LammpsRunner:
                 pass
         wall = time.perf_counter() - start
         series = read_series(paths["series"])
+        if dump is not None:
+            import json
+
+            meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=0.0, every=dump["every"],
+                        columns="id mol type x y z", note="one frame every `every` steps; eps = eps0 + rate*dt*step")
+            Path(dump["path"] + ".json").write_text(json.dumps(meta, indent=1))
         if series.size and not np.all(np.isfinite(series)):
             raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
         eps_s = snap_strain(series, outcome)

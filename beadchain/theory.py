@@ -51,6 +51,24 @@ def xi(N: int) -> float:
     return float(mu[0] * N * N / 12.0)
 
 
+def clamped_modes(N: int):
+    """Lowest symmetric and antisymmetric buckling modes of the clamped chain (unit vectors
+    over the free nodes 1..N-1), from the generalised eigenproblem (A^T A, B^T B)."""
+    A, B = _difference_matrices(N)
+    _, vecs = scipy.linalg.eigh(A.T @ A, B.T @ B)
+    sym = anti = None
+    for v in vecs.T:
+        v = v / np.linalg.norm(v)
+        mirror = v[::-1]
+        if sym is None and np.allclose(mirror, v, atol=1e-8):
+            sym = v if v.sum() > 0 else -v
+        elif anti is None and np.allclose(mirror, -v, atol=1e-8):
+            anti = v if v[0] > 0 else -v
+        if sym is not None and anti is not None:
+            break
+    return sym, anti
+
+
 def buckling_strain(tau: float, N: int, exact: bool = True) -> float:
     """eps_b of a lone chain: xi_N tau^2, or with exact=True the root of eps (1 - eps) = xi_N tau^2."""
     x = xi(N) * tau * tau

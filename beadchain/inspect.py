@@ -1,0 +1,164 @@
+"""Reading a run's trajectory with MDAnalysis, re-deriving its outcome, and drawing it.
+
+    traj = Trajectory("run.lammpstrj")     # the dump written by `beadchain run --dump`
+    traj.outcome, traj.eps_contact, traj.eps_snap
+    traj.figures("out/")                    # shapes, centre nodes, deflections, animation
+
+The dump holds id, mol, type, x, y, z (z = 0) at full precision, one frame per
+outcome check; ``<dump>.json`` beside it holds the scene and the numerics, from
+which each frame's strain follows (eps = eps0 + rate * dt * step).
+
+MDAnalysis's LAMMPSDUMP reader shifts positions by the box's lower bounds;
+:func:`load_positions` adds them back (read from the dump's own BOX BOUNDS
+lines), so the positions are LAMMPS's.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from . import theory
+from .outcome import state as state_codes
+from .result import STATE_CODES, snap_strain
+from .scene import Scene
+
+
+def box_lower_bounds(path: Path) -> list:
+    """(xlo, ylo) of every frame, from the dump's ITEM: BOX BOUNDS lines."""
+    lows = []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("ITEM: BOX BOUNDS"):
+                xlo = float(fh.readline().split()[0])
+                ylo = float(fh.readline().split()[0])
+                lows.append((xlo, ylo))
+    return lows
+
+
+def load_positions(path):
+    """Positions (frames, atoms in ID order, 2), timesteps and atom IDs, via MDAnalysis."""
+    import warnings
+
+    import MDAnalysis as mda
+
+    path = Path(path)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Guessed all Masses")
+        u = mda.Universe(str(path), format="LAMMPSDUMP", dt=1.0)
+    lows = box_lower_bounds(path)
+    order = np.argsort(u.atoms.ids)
+    frames, steps = [], []
+    for i, ts in enumerate(u.trajectory):
+        xy = u.atoms.positions[order, :2].astype(float)
+        xy += np.asarray(lows[i])  # undo the reader's shift by the box's lower bounds
+        frames.append(xy)
+        steps.append(ts.data.get("step", ts.frame))
+    return np.asarray(frames), np.asarray(steps), u.atoms.ids[order]
+
+
+@dataclass
+class Trajectory:
+    path: Path
+    scene: Scene
+    numerics: dict
+    positions: np.ndarray  # (frames, 2 (N+3), 2)
+    eps: np.ndarray
+
+    def __init__(self, path, meta: Optional[dict] = None):
+        self.path = Path(path)
+        meta = meta or json.loads(Path(str(path) + ".json").read_text())
+        self.scene = Scene.from_dict(meta["scene"])
+        self.numerics = meta["numerics"]
+        self.positions, steps, _ = load_positions(self.path)
+        n = self.numerics
+        self.eps = meta.get("eps0", 0.0) + n["rate"] * n["dt"] * np.asarray(steps, dtype=float)
+
+    # -------------------------------------------------------------- geometry
+    @property
+    def per(self) -> int:
+        return self.scene.N + 3
+
+    def beam(self, which: str) -> np.ndarray:
+        """Positions of one beam's beads j = -1..N+1 in every frame."""
+        return self.positions[:, : self.per] if which == "thin" else self.positions[:, self.per:]
+
+    def deflections(self):
+        """Mean x - x_clamp over the free nodes, thin and thick, per frame."""
+        half = 0.5 * self.scene.D
+        free = slice(2, self.scene.N + 1)
+        return self.beam("thin")[:, free, 0].mean(axis=1) + half, self.beam("thick")[:, free, 0].mean(axis=1) - half
+
+    def centre_x(self):
+        """x of each beam's centre node (j = N/2; for odd N the mean of the two middle nodes)."""
+        N = self.scene.N
+        idx = [N // 2 + 1] if N % 2 == 0 else [N // 2 + 1, N // 2 + 2]
+        return self.beam("thin")[:, idx, 0].mean(axis=1), self.beam("thick")[:, idx, 0].mean(axis=1)
+
+    def in_contact(self) -> np.ndarray:
+        rc = 0.5 * (self.scene.t + self.scene.T)
+        a, b = self.beam("thin"), self.beam("thick")
+        d = np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=3)
+        return (d <= rc).any(axis=(1, 2))
+
+    # -------------------------------------------------------------- outcome
+    def series(self) -> np.ndarray:
+        dthin, dthick = self.deflections()
+        contact = self.in_contact()
+        s = state_codes(self.eps, dthin, dthick, self.numerics)
+        return np.column_stack([self.eps, dthin, dthick, contact.astype(float), s])
+
+    def derive(self) -> dict:
+        """Outcome, eps_c and eps_s from the trajectory alone."""
+        s = self.series()
+        touched = np.nonzero(s[:, 3] > 0)[0]
+        if len(touched) == 0:
+            return dict(outcome="no-contact", eps_contact=None, eps_snap=None, frame_contact=None, frame_decided=None)
+        k = int(touched[0])
+        decided = [i for i in range(k, len(s)) if int(s[i, 4]) in STATE_CODES]
+        if not decided:
+            return dict(outcome="unresolved", eps_contact=float(s[k, 0]), eps_snap=None, frame_contact=k, frame_decided=None)
+        j = decided[0]
+        outcome = STATE_CODES[int(s[j, 4])]
+        return dict(outcome=outcome, eps_contact=float(s[k, 0]), eps_snap=snap_strain(s[: j + 1], outcome),
+                    frame_contact=k, frame_decided=j)
+
+    @property
+    def outcome(self) -> str:
+        return self.derive()["outcome"]
+
+    # -------------------------------------------------------------- snap shape
+    def snap_shape(self) -> dict:
+        """Symmetric/antisymmetric content of each beam's deflection just before the snap.
+
+        The deflection of the free nodes (x - x_clamp) is projected on the clamped chain's
+        lowest symmetric and antisymmetric buckling modes; the beam is called asymmetric when
+        the antisymmetric amplitude exceeds half the symmetric one.  Pandey et al.'s threshold
+        eps = 6.73 tau^2 for asymmetric snapping of a transversely loaded buckled beam is given
+        beside it.  N = 2 has no antisymmetric mode (one free node): reported as None.
+        """
+        d = self.derive()
+        out = {}
+        if d["frame_decided"] is None or d["eps_snap"] is None:
+            return out
+        i = max(0, int(np.searchsorted(self.eps, d["eps_snap"])) - 1)
+        for name, tau, x0 in (("thin", self.scene.t, -0.5 * self.scene.D), ("thick", self.scene.T, 0.5 * self.scene.D)):
+            u = self.beam(name)[i, 2: self.scene.N + 1, 0] - x0
+            entry = dict(eps=float(self.eps[i]), pandey_eps=6.73 * tau**2, above_pandey=bool(self.eps[i] > 6.73 * tau**2))
+            if self.scene.N < 3:
+                entry.update(symmetric=float(u.mean()), antisymmetric=None, shape=None)
+            else:
+                sym, anti = theory.clamped_modes(self.scene.N)
+                a_s, a_a = float(u @ sym), float(u @ anti)
+                entry.update(symmetric=a_s, antisymmetric=a_a, shape="asymmetric" if abs(a_a) > 0.5 * abs(a_s) else "symmetric")
+            out[name] = entry
+        return out
+
+    # -------------------------------------------------------------- pictures
+    def figures(self, out, animation: bool = True) -> dict:
+        from . import plots
+
+        return plots.trajectory_figures(self, Path(out), animation=animation)

@@ -1,0 +1,123 @@
+"""Figures of a run (paper's Fig. 1a,b and 5b) and of the pitchfork (Fig. 5c)."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+COLORS = {"thin": "tab:blue", "thick": "tab:red"}
+
+
+def trajectory_figures(traj, out: Path, animation: bool = True) -> dict:
+    plt = _plt()
+    out.mkdir(parents=True, exist_ok=True)
+    d = traj.derive()
+    s = traj.series()
+    eps = traj.eps
+    paths = {}
+    # ---- shapes at eps = 0, at contact, just before and just after the snap
+    moments = [("eps = 0", 0)]
+    if d["frame_contact"] is not None:
+        moments.append(("contact", d["frame_contact"]))
+    if d["eps_snap"] is not None:
+        i = int(np.searchsorted(eps, d["eps_snap"]))
+        moments += [("before snap", max(0, i - 1)), ("after snap", min(len(eps) - 1, d["frame_decided"]))]
+    fig, axes = plt.subplots(1, len(moments), figsize=(2.6 * len(moments), 4.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (label, k) in zip(axes, moments):
+        for name in ("thin", "thick"):
+            r = traj.beam(name)[k]
+            tau = traj.scene.t if name == "thin" else traj.scene.T
+            ax.plot(r[:, 0], r[:, 1], "-", color=COLORS[name], lw=0.8)
+            for x, y in r:
+                ax.add_patch(plt.Circle((x, y), tau / 2, color=COLORS[name], alpha=0.35, lw=0))
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.5 * traj.scene.D - 0.15, 0.5 * traj.scene.D + 0.15)
+        ax.set_title(f"{label}\neps = {eps[k]:.4f}", fontsize=9)
+        ax.set_xlabel("x / L")
+    axes[0].set_ylabel("y / L")
+    fig.suptitle(f"t={traj.scene.t}, T={traj.scene.T}, N={traj.scene.N}, D={traj.scene.D}: {d['outcome']}", fontsize=10)
+    fig.tight_layout()
+    paths["shapes"] = out / "shapes.png"
+    fig.savefig(paths["shapes"], dpi=130)
+    plt.close(fig)
+    # ---- centre nodes and mean deflections against strain
+    xc_thin, xc_thick = traj.centre_x()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6))
+    a1.plot(eps, xc_thin, color=COLORS["thin"], label="thin, centre node")
+    a1.plot(eps, xc_thick, color=COLORS["thick"], label="thick, centre node")
+    a2.plot(eps, s[:, 1], color=COLORS["thin"], label="thin, mean deflection")
+    a2.plot(eps, s[:, 2], color=COLORS["thick"], label="thick, mean deflection")
+    for ax in (a1, a2):
+        if d["eps_contact"] is not None:
+            ax.axvline(d["eps_contact"], color="k", ls=":", lw=0.8, label="contact")
+        if d["eps_snap"] is not None:
+            ax.axvline(d["eps_snap"], color="k", ls="--", lw=0.8, label="snap")
+        ax.set_xlabel("strain eps")
+        ax.legend(fontsize=7)
+    a1.set_ylabel("x / L")
+    a2.set_ylabel("x - x_clamp / L")
+    fig.tight_layout()
+    paths["centre_nodes"] = out / "centre_nodes.png"
+    fig.savefig(paths["centre_nodes"], dpi=130)
+    plt.close(fig)
+    if animation:
+        paths.update(animate(traj, out))
+    return paths
+
+
+def animate(traj, out: Path, max_frames: int = 120) -> dict:
+    plt = _plt()
+    from matplotlib import animation
+
+    idx = np.unique(np.linspace(0, len(traj.eps) - 1, min(max_frames, len(traj.eps))).astype(int))
+    fig, ax = plt.subplots(figsize=(3.2, 4.5))
+    lines = {n: ax.plot([], [], "o-", color=COLORS[n], ms=2, lw=1)[0] for n in ("thin", "thick")}
+    ax.set_xlim(-0.5 * traj.scene.D - 0.15, 0.5 * traj.scene.D + 0.15)
+    ax.set_ylim(-0.55, 0.55)
+    ax.set_aspect("equal")
+    title = ax.set_title("")
+
+    def frame(k):
+        for n in lines:
+            r = traj.beam(n)[k]
+            lines[n].set_data(r[:, 0], r[:, 1])
+        title.set_text(f"eps = {traj.eps[k]:.4f}")
+        return list(lines.values()) + [title]
+
+    anim = animation.FuncAnimation(fig, frame, frames=idx, blit=False)
+    paths = {"gif": out / "animation.gif"}
+    anim.save(paths["gif"], writer=animation.PillowWriter(fps=15))
+    if shutil.which("ffmpeg"):
+        paths["mp4"] = out / "animation.mp4"
+        anim.save(paths["mp4"], writer=animation.FFMpegWriter(fps=15))
+    plt.close(fig)
+    return paths
+
+
+def pitchfork_figure(trajs, labels, out: Path) -> Path:
+    """Mean position <x> = (x_1 + x_2)/2 of the two centre nodes against strain, per run."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.8))
+    for traj, label in zip(trajs, labels):
+        x1, x2 = traj.centre_x()
+        ax.plot(traj.eps, 0.5 * (x1 + x2), label=label)
+    ax.set_xlabel("strain eps")
+    ax.set_ylabel("<x> = (x_1 + x_2)/2")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out

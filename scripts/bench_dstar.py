@@ -1,0 +1,73 @@
+#!/usr/bin/env python
+"""Benchmark of `beadchain dstar`: D*, error, runs and wall time for N = 2, 4, 62.
+
+    python scripts/bench_dstar.py [--out results/bench] [--workers 2] [--tol 1e-4]
+
+Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
+table.  Every search runs with the default protocol and no cache, one after the other, so
+the wall times are comparable on one machine in one run.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+from pathlib import Path
+
+GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="results/bench")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--t", type=float, default=0.026)
+    ap.add_argument("--T", type=float, default=0.072)
+    ap.add_argument("--N", type=int, action="append", default=None)
+    ap.add_argument("--protocol", default="dynamic", choices=("dynamic", "quasistatic"))
+    args = ap.parse_args()
+    Ns = args.N or [2, 4, 62]
+
+    import beadchain as bc
+    from beadchain.dstar import find_dstar
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for N in Ns:
+        res = find_dstar(args.t, args.T, N, tol=args.tol, workers=args.workers,
+                         protocol=bc.Protocol(protocol=args.protocol), cache=None)
+        rows.append(dict(N=N, dstar=res.dstar, err=res.err, lam=res.lam, runs=len(res.runs),
+                         rounds=res.rounds, wall_s=res.wall_s, goal_s=GOALS.get(N)))
+        print(f"N={N}: D*={res.dstar:.6f} +- {res.err:.1e}  runs={len(res.runs)}  wall={res.wall_s:.1f} s", flush=True)
+    with open(out / "bench_dstar.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f"t = {args.t}, T = {args.T}, tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}", "",
+             "| N | D* | error (bracket) | lambda | runs | rounds | wall s | goal s |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['N']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['lam']:.4f} | {r['runs']} | {r['rounds']} | "
+                     f"{r['wall_s']:.1f} | {r['goal_s']} |")
+    (out / "bench_dstar.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    x = range(len(rows))
+    ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured")
+    ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal", alpha=0.5)
+    ax.set_xticks(list(x), [f"N = {r['N']}" for r in rows])
+    ax.set_ylabel("wall time of one D* search [s]")
+    ax.set_title(f"beadchain dstar, {args.protocol}, {args.workers} workers")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "bench_dstar.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,163 @@
+#!/usr/bin/env python
+"""Error of D* against run time, one numerical knob at a time.
+
+    python scripts/error_vs_runtime.py [--N 2 --N 4 --N 62] [--out results/error] [--workers 2]
+
+For each case (t, T) in {(0.026, 0.072), (0.01, 0.03)} and each N, D* is computed
+with the default protocol and with one knob changed at a time:
+  dynamic:      rate_factor, damping_ratio, dt_factor
+  quasi-static: check_strain (the strain step near contact and snap)
+  model:        the contact modulus Ec (MODEL.md's limit is hard contact, Ec -> inf)
+Rows are appended to error_vs_runtime.csv as they finish (an interrupted study resumes
+where it stopped; finished runs are also cached).  At the end the reference D*_ref of
+each case is taken as described in error_vs_runtime.md, and the table, the CSV with
+|D* - D*_ref| and a log-log PNG of error against wall time are written.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+from pathlib import Path
+
+CASES = [(0.026, 0.072), (0.01, 0.03)]
+KNOBS = {
+    ("dynamic", "rate_factor"): [0.02, 0.04, 0.08, 0.16, 0.32, 0.64],
+    ("dynamic", "damping_ratio"): [0.25, 0.5, 2.0],
+    ("dynamic", "dt_factor"): [0.1, 0.5],
+    ("quasistatic", "check_strain_factor"): [0.25, 0.5, 1.0, 2.0, 4.0],
+    ("dynamic", "Ec"): [1e3, 1e5, 1e6, 1e7],
+}
+FIELDS = ["t", "T", "N", "protocol", "knob", "value", "dstar", "lo", "hi", "runs", "wall_s", "eps_snap_lo", "eps_snap_hi"]
+
+
+def settings(t, N):
+    """(protocol, knob, value, Protocol kwargs, Ec) for every row of the study."""
+    from beadchain import theory
+
+    eb = theory.buckling_strain(t, N)
+    yield ("dynamic", "default", 0, {}, 1e4)
+    for (proto, knob), values in KNOBS.items():
+        for v in values:
+            if knob == "Ec":
+                yield (proto, knob, v, {}, v)
+            elif knob == "check_strain_factor":
+                yield (proto, knob, v, {"protocol": "quasistatic", "check_strain": v * eb / 200.0}, 1e4)
+            else:
+                yield (proto, knob, v, {knob: v}, 1e4)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--N", type=int, action="append", default=None)
+    ap.add_argument("--out", default="results/error")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--tol", type=float, default=2e-5)
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "error_vs_runtime.csv"
+    done = set()
+    if csv_path.exists():
+        with open(csv_path) as fh:
+            for r in csv.DictReader(fh):
+                done.add((float(r["t"]), float(r["T"]), int(r["N"]), r["protocol"], r["knob"], float(r["value"])))
+    if not args.report_only:
+        import beadchain as bc
+        from beadchain.dstar import find_dstar
+        from beadchain.errors import BeadchainError
+
+        new = not csv_path.exists()
+        with open(csv_path, "a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=FIELDS)
+            if new:
+                w.writeheader()
+            for N in args.N or [2, 4, 62]:
+                for t, T in CASES:
+                    for proto, knob, value, kw, Ec in settings(t, N):
+                        if (t, T, N, proto, knob, float(value)) in done:
+                            continue
+                        try:
+                            res = find_dstar(t, T, N, tol=args.tol, protocol=bc.Protocol(**kw), Ec=Ec,
+                                             workers=args.workers, cache=out / "runs.jsonl")
+                        except BeadchainError as exc:
+                            print(f"t={t} T={T} N={N} {knob}={value}: {exc}", flush=True)
+                            continue
+                        row = dict(t=t, T=T, N=N, protocol=proto, knob=knob, value=value, dstar=res.dstar,
+                                   lo=res.lo, hi=res.hi, runs=len(res.runs), wall_s=res.wall_s,
+                                   eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"))
+                        w.writerow(row)
+                        fh.flush()
+                        print(f"t={t} T={T} N={N} {proto} {knob}={value}: D*={res.dstar:.6f} "
+                              f"runs={len(res.runs)} wall={res.wall_s:.1f}s", flush=True)
+    report(csv_path, out)
+
+
+def report(csv_path: Path, out: Path):
+    import numpy as np
+
+    rows = list(csv.DictReader(open(csv_path)))
+    for r in rows:
+        for k in ("t", "T", "dstar", "lo", "hi", "wall_s", "value"):
+            r[k] = float(r[k])
+        r["N"] = int(r["N"])
+    lines = ["# Error of D* against run time", "",
+             "Reference per case: the dynamic D* at the slowest rate (rate_factor 0.02), with dt_factor 0.1",
+             "and damping_ratio 0.5 as further checks; its uncertainty is the spread of those three and the",
+             "half-width of their brackets.  Ec is a model error: D*(Ec) is extrapolated to Ec -> inf by a fit",
+             "D* = D*_inf + a Ec^(-2/3) (overlaps scale as Ec^(-2/3)) over Ec >= 1e4.", ""]
+    summary = []
+    for key in sorted({(r["t"], r["T"], r["N"]) for r in rows}):
+        sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key]
+        refs = [r for r in sub if (r["knob"], r["value"]) in (("rate_factor", 0.02), ("dt_factor", 0.1), ("damping_ratio", 0.5))]
+        if not refs:
+            continue
+        ref = np.mean([r["dstar"] for r in refs])
+        ref_err = max(np.ptp([r["dstar"] for r in refs]) / 2, max((r["hi"] - r["lo"]) / 2 for r in refs))
+        ec = sorted([(1e4 if r["knob"] == "default" else r["value"], r["dstar"]) for r in sub
+                     if r["knob"] in ("Ec", "default") and (r["knob"] == "default" or r["value"] >= 1e4)])
+        d_inf = None
+        if len(ec) >= 3:
+            X = np.array([e ** (-2 / 3) for e, _ in ec])
+            A = np.column_stack([np.ones_like(X), X])
+            d_inf = float(np.linalg.lstsq(A, np.array([d for _, d in ec]), rcond=None)[0][0])
+        lines += [f"## t = {key[0]}, T = {key[1]}, N = {key[2]}", "",
+                  f"D*_ref = {ref:.6f} +- {ref_err:.1e} (numerical knobs converged); "
+                  + (f"hard-contact extrapolation D*(Ec -> inf) = {d_inf:.6f}" if d_inf is not None else "no Ec extrapolation yet"),
+                  "", "| protocol | knob | value | D* | abs(D* - D*_ref) | runs | wall s |", "|---|---|---|---|---|---|---|"]
+        for r in sub:
+            r["err"] = abs(r["dstar"] - ref)
+            lines.append(f"| {r['protocol']} | {r['knob']} | {r['value']:g} | {r['dstar']:.6f} | {r['err']:.1e} | {r['runs']} | {r['wall_s']:.1f} |")
+        lines.append("")
+        summary.append((key, ref, ref_err, d_inf))
+    (out / "error_vs_runtime.md").write_text("\n".join(lines) + "\n")
+    with open(out / "error_vs_runtime_with_errors.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows([r for r in rows if "err" in r])
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = sorted({(r["t"], r["T"], r["N"]) for r in rows if "err" in r})
+    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.8), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key and "err" in r]
+        for (proto, knob) in sorted({(r["protocol"], r["knob"]) for r in sub}):
+            pts = sorted((r["wall_s"], max(r["err"], 1e-6), r["value"]) for r in sub if (r["protocol"], r["knob"]) == (proto, knob))
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"{proto}: {knob}")
+        ax.axhline(1e-4, color="k", lw=0.5, ls="--")
+        ax.set_title(f"t={key[0]}, T={key[1]}, N={key[2]}", fontsize=9)
+        ax.set_xlabel("wall time of the D* search [s]")
+        ax.set_ylabel("|D* - D*_ref| (1e-6 floor)")
+    axes[0][0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(out / "error_vs_runtime.png", dpi=120)
+    print((out / "error_vs_runtime.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,20 @@
+"""Starting a run from the shared approach phase changes nothing but the cost."""
+import pytest
+
+import beadchain as bc
+from beadchain.runner import LammpsRunner
+
+
+@pytest.mark.parametrize("N,D", [(2, 0.10), (2, 0.14), (4, 0.14), (2, 0.6)])
+def test_reused_approach_gives_the_same_run(N, D, tmp_path, monkeypatch):
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(rate_factor=0.16))
+    full = LammpsRunner().run(s)
+    short = LammpsRunner(reuse_approach=True).run(s)
+    assert short.outcome == full.outcome
+    if full.eps_contact is None:
+        assert short.eps_contact is None
+    else:
+        assert short.eps_contact == pytest.approx(full.eps_contact, rel=1e-12)
+        assert short.eps_snap == pytest.approx(full.eps_snap, rel=1e-9)
+        assert short.steps < full.steps

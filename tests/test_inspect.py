@@ -1,0 +1,76 @@
+"""Trajectories: MDAnalysis returns LAMMPS's coordinates; the outcome re-derived from the
+trajectory equals the run's; figures are written."""
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import beadchain as bc
+from beadchain.cli import main
+from beadchain.inspect import Trajectory, load_positions
+from beadchain import theory
+
+
+@pytest.fixture(scope="module")
+def thin_run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("traj") / "run.lammpstrj"
+    res = bc.run(bc.Scene(0.026, 0.072, 4, 0.14), dump={"path": str(path)})
+    return res, path
+
+
+def raw_dump_frames(path):
+    """Positions straight from the dump's text (LAMMPS's own numbers, full precision)."""
+    frames, lines = [], open(path).read().splitlines()
+    i = 0
+    while i < len(lines):
+        if lines[i].startswith("ITEM: NUMBER OF ATOMS"):
+            n = int(lines[i + 1])
+        if lines[i].startswith("ITEM: ATOMS"):
+            rows = np.array([[float(v) for v in lines[i + 1 + k].split()] for k in range(n)])
+            rows = rows[np.argsort(rows[:, 0])]
+            frames.append(rows[:, 3:5])
+            i += n
+        i += 1
+    return np.asarray(frames)
+
+
+def test_mdanalysis_positions_are_lammps_positions(thin_run):
+    _, path = thin_run
+    ours, _, ids = load_positions(path)
+    raw = raw_dump_frames(path)
+    assert ours.shape == raw.shape
+    # the LAMMPSDUMP reader shifts by the box's lower bounds (-0.67, -1.1 here): corrected;
+    # MDAnalysis keeps float32, hence the 1e-7 tolerance
+    np.testing.assert_allclose(ours, raw, atol=2e-7, rtol=0)
+    assert list(ids) == list(range(1, len(ids) + 1))
+
+
+def test_outcome_from_trajectory_equals_run(thin_run):
+    res, path = thin_run
+    d = Trajectory(path).derive()
+    assert d["outcome"] == res.outcome == "thin"
+    assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-9)
+    assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-6)
+
+
+def test_snap_shape_and_pandey(thin_run):
+    _, path = thin_run
+    shape = Trajectory(path).snap_shape()
+    assert set(shape) == {"thin", "thick"}
+    assert shape["thin"]["pandey_eps"] == pytest.approx(6.73 * 0.026**2)
+    assert shape["thin"]["shape"] in ("symmetric", "asymmetric")
+
+
+def test_clamped_modes_are_symmetric_and_antisymmetric():
+    sym, anti = theory.clamped_modes(62)
+    np.testing.assert_allclose(sym, sym[::-1], atol=1e-10)
+    np.testing.assert_allclose(anti, -anti[::-1], atol=1e-10)
+    assert abs(sym @ anti) < 1e-10
+
+
+def test_inspect_cli_writes_figures(thin_run, tmp_path):
+    _, path = thin_run
+    res = CliRunner().invoke(main, ["inspect", str(path), "--out", str(tmp_path), "--no-animation"])
+    assert res.exit_code == 0, res.output
+    assert "outcome      thin" in res.output
+    assert (tmp_path / "shapes.png").stat().st_size > 10000
+    assert (tmp_path / "centre_nodes.png").stat().st_size > 10000
