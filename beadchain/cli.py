@@ -189,6 +189,78 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
     click.echo(f"error     {res.err_note}")
 
 
+@main.command("sweep")
+@click.option("--N", "Ns", type=int, multiple=True, required=True, help="Segments per beam; repeat for several (--N 2 --N 4 --N 62).")
+@click.option("--pairs", "pairs_file", type=click.Path(exists=True, dir_okay=False), default=None, help="CSV file with columns t and T.")
+@click.option("--grid", default=None, help="Grid of pairs: t=START:STOP:COUNT,T=START:STOP:COUNT (pairs with t < T).")
+@click.option("--max-sum", type=float, default=None, help="Keep only pairs with t + T below this.")
+@click.option("--db", "db_path", type=click.Path(dir_okay=False), required=True, help="SQLite database of finished tasks (created if missing; finished tasks are skipped).")
+@click.option("--workers", type=int, default=None, help="Worker processes of the local dask cluster. [default: one per core]")
+@click.option("--scheduler", default=None, help="Address of an existing dask scheduler (tcp://HOST:PORT), e.g. one started with dask-jobqueue on SLURM.")
+@click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D for each task.")
+@click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Contact modulus.")
+@click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Protocol of every run.")
+@click.option("--rate-factor", type=float, default=Protocol.rate_factor, show_default=True, help="See `beadchain run --help`.")
+@click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="Run cache shared by the tasks. [default: beside the database]")
+@click.option("--progress/--no-progress", default=True, help="Progress bar on stderr (tasks done, running, ETA).")
+def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, Ec, protocol, rate_factor, cache_path, progress):
+    """D* for every (t, T) pair and every N, into a SQLite database; safe to interrupt and rerun.
+
+    Each (t, T, N) is one task (a D* search as in `beadchain dstar`), run on a dask
+    cluster: a local one with one single-threaded worker per core, or --scheduler.
+    A killed sweep loses no finished task; rerun the same command to continue.
+    """
+    from .sweep import make_tasks, parse_grid, read_pairs, run_sweep
+
+    try:
+        if (pairs_file is None) == (grid is None):
+            raise BeadchainError("give exactly one of --pairs FILE.csv or --grid t=..,T=..")
+        pairs = read_pairs(pairs_file) if pairs_file else parse_grid(grid, max_sum)
+        if max_sum is not None:
+            pairs = [p for p in pairs if p[0] + p[1] < max_sum]
+        proto = Protocol(protocol=protocol, rate_factor=rate_factor)
+        cache = cache_path or str(Path(db_path).with_suffix(".runs.jsonl"))
+        tasks = make_tasks(pairs, Ns, tol, proto, Ec, cache)
+        summary = run_sweep(tasks, db_path, workers=workers, scheduler=scheduler, progress=progress)
+    except BeadchainError as exc:
+        _fail(exc)
+    click.echo(f"tasks {summary['total']}: {summary['skipped']} already finished, {summary['finished']} run now "
+               f"({summary['failed']} without a clean D*)" + (f", wall {summary['wall_s']:.1f} s" if "wall_s" in summary else ""))
+
+
+@main.command("fit")
+@click.option("--db", "db_path", type=click.Path(exists=True, dir_okay=False), required=True, help="Database written by `beadchain sweep`.")
+@click.option("--max-sum", type=float, default=0.15, show_default=True, help="Fit over t + T below this.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Also write the figures (PNG and PDF) here.")
+@click.option("--json", "as_json", is_flag=True, help="Print the fits as JSON.")
+def fit_cmd(db_path, max_sum, out_dir, as_json):
+    """lambda_N from D* = lambda (t + T), least squares through the origin over t + T < --max-sum,
+    with its standard error and the scatter of D*/(t+T), beside the paper's values."""
+    from .plots import lambda_figures
+    from .sweep import fit_db, paper_reference, read_rows
+
+    try:
+        fits = fit_db(db_path, max_sum)
+    except BeadchainError as exc:
+        _fail(exc)
+    paper = paper_reference()
+    if as_json:
+        click.echo(json.dumps(dict(fits={str(k): v for k, v in fits.items()}, paper=paper, max_sum=max_sum)))
+    else:
+        click.echo(f"D* = lambda (t + T), fit over t + T < {max_sum}")
+        click.echo(f"{'N':>4} {'n':>3} {'lambda':>9} {'std err':>8} {'scatter':>8}   paper (bead chains)")
+        for N, f in fits.items():
+            ref = paper["bead_chain"].get(str(N))
+            refs = f"{ref['lambda']} +- {ref['err']}" if ref else "-"
+            click.echo(f"{N:>4} {f['n']:>3} {f['lam']:>9.4f} {f['se']:>8.4f} {f['scatter']:>8.4f}   {refs}")
+        click.echo(f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
+                   f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}")
+    if out_dir:
+        rows = [r for r in read_rows(db_path) if r["status"] == "ok"]
+        for k, v in lambda_figures(rows, fits, paper, Path(out_dir), max_sum).items():
+            click.echo(f"figure {v}", err=as_json)
+
+
 @main.command("inspect")
 @click.argument("path", type=click.Path(exists=True, dir_okay=False))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Folder for the figures. [default: PATH's folder / <name>-figures]")

@@ -121,3 +121,51 @@ def pitchfork_figure(trajs, labels, out: Path) -> Path:
     fig.savefig(out, dpi=130)
     plt.close(fig)
     return out
+
+
+def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> dict:
+    """D* against t + T per N with the fit and the paper's line (Fig. 4b-d), and D* over the
+    (t, T) plane (Fig. 4a); PNG and PDF."""
+    plt = _plt()
+    out.mkdir(parents=True, exist_ok=True)
+    Ns = sorted({r["N"] for r in rows})
+    paths = {}
+    fig, axes = plt.subplots(1, len(Ns), figsize=(4 * len(Ns), 3.6), squeeze=False)
+    for ax, N in zip(axes[0], Ns):
+        sel = [r for r in rows if r["N"] == N]
+        s = np.array([r["t"] + r["T"] for r in sel])
+        d = np.array([r["dstar"] for r in sel])
+        inside = s < max_sum
+        ax.plot(s[inside], d[inside], "o", color="tab:blue", label="this model")
+        ax.plot(s[~inside], d[~inside], "o", mfc="none", color="tab:blue", label=f"t+T >= {max_sum} (not fitted)")
+        grid = np.linspace(0, max(s.max(), max_sum) * 1.05, 50)
+        if N in fits:
+            f = fits[N]
+            ax.plot(grid, f["lam"] * grid, "-", color="tab:blue", lw=1,
+                    label=f"fit lambda = {f['lam']:.4f} +- {f['se']:.4f}")
+        ref = paper.get("bead_chain", {}).get(str(N))
+        if ref:
+            ax.plot(grid, ref["lambda"] * grid, "--", color="k", lw=1, label=f"paper lambda = {ref['lambda']}")
+        ax.set_xlabel("t + T")
+        ax.set_ylabel("D*")
+        ax.set_title(f"N = {N}")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        paths[f"dstar_vs_sum.{ext}"] = out / f"dstar_vs_sum.{ext}"
+        fig.savefig(paths[f"dstar_vs_sum.{ext}"], dpi=130)
+    plt.close(fig)
+    fig, axes = plt.subplots(1, len(Ns), figsize=(4 * len(Ns), 3.6), squeeze=False)
+    for ax, N in zip(axes[0], Ns):
+        sel = [r for r in rows if r["N"] == N]
+        sc = ax.scatter([r["t"] for r in sel], [r["T"] for r in sel], c=[r["dstar"] for r in sel], cmap="viridis", s=60)
+        fig.colorbar(sc, ax=ax, label="D*")
+        ax.set_xlabel("t")
+        ax.set_ylabel("T")
+        ax.set_title(f"N = {N}")
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        paths[f"dstar_plane.{ext}"] = out / f"dstar_plane.{ext}"
+        fig.savefig(paths[f"dstar_plane.{ext}"], dpi=130)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,260 @@
+"""Sweeps: D* for many (t, T, N), stored in SQLite, resumable, parallel through dask.
+
+Every (t, T, N) is a task whose D* search runs as in ``beadchain dstar`` (one
+process, one LAMMPS instance, OMP_NUM_THREADS=1).  Tasks go to a
+dask.distributed cluster: a LocalCluster with one single-threaded worker
+process per core by default, or an existing scheduler (``tcp://HOST:PORT``,
+e.g. started by dask-jobqueue on SLURM).  Parallelism is across tasks; inside a
+task the search runs its distances one after the other, so the workers are
+never oversubscribed.
+
+The database holds one row per finished task, written in one transaction when
+the task finishes (WAL journal, so a kill -9 at any moment loses no finished
+row and leaves no half-written one, and two sweeps may write one file at
+once).  Rerunning the same command skips the finished tasks.
+"""
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import os
+import sqlite3
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from .errors import BeadchainError, ParameterError
+from .scene import Protocol, Scene
+
+# t and T are stored as t_thin and t_thick: SQL column names ignore case
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS results (
+    task_key TEXT PRIMARY KEY,
+    t_thin REAL NOT NULL, t_thick REAL NOT NULL, N INTEGER NOT NULL, Ec REAL NOT NULL, tol REAL NOT NULL,
+    protocol TEXT NOT NULL,
+    status TEXT NOT NULL,            -- 'ok', or 'no-dstar' with the reason in message
+    message TEXT,
+    dstar REAL, lo REAL, hi REAL, err REAL,
+    outcome_lo TEXT, outcome_hi TEXT, eps_snap_lo REAL, eps_snap_hi REAL,
+    runs INTEGER, wall_s REAL,
+    beadchain_version TEXT, lammps_version TEXT, finished_at TEXT
+)
+"""
+COLUMNS = ["task_key", "t_thin", "t_thick", "N", "Ec", "tol", "protocol", "status", "message", "dstar", "lo", "hi", "err",
+           "outcome_lo", "outcome_hi", "eps_snap_lo", "eps_snap_hi", "runs", "wall_s", "beadchain_version",
+           "lammps_version", "finished_at"]
+
+
+def connect(path) -> sqlite3.Connection:
+    conn = sqlite3.connect(str(path), timeout=120.0, isolation_level=None)
+    conn.execute("PRAGMA journal_mode=WAL")
+    conn.execute("PRAGMA synchronous=FULL")
+    conn.execute("PRAGMA busy_timeout=120000")
+    conn.execute(SCHEMA)
+    return conn
+
+
+def task_key(t: float, T: float, N: int, Ec: float, tol: float, protocol: Protocol) -> str:
+    return json.dumps(dict(t=float(t), T=float(T), N=int(N), Ec=float(Ec), tol=float(tol),
+                           protocol=asdict(protocol)), sort_keys=True)
+
+
+def finished_keys(conn: sqlite3.Connection) -> set:
+    return {r[0] for r in conn.execute("SELECT task_key FROM results")}
+
+
+def write_row(conn: sqlite3.Connection, row: dict) -> bool:
+    """Insert one finished task atomically; False if it was there already."""
+    row = dict(row, t_thin=row["t"], t_thick=row["T"])
+    vals = [row.get(c) for c in COLUMNS]
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        cur = conn.execute(f"INSERT OR IGNORE INTO results ({', '.join(COLUMNS)}) VALUES ({', '.join('?' * len(COLUMNS))})", vals)
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
+    return cur.rowcount == 1
+
+
+def read_rows(path) -> List[dict]:
+    conn = connect(path)
+    try:
+        cur = conn.execute("SELECT * FROM results")
+        names = [d[0] for d in cur.description]
+        rows = [dict(zip(names, r)) for r in cur.fetchall()]
+        for r in rows:
+            r["t"], r["T"] = r.pop("t_thin"), r.pop("t_thick")
+        return rows
+    finally:
+        conn.close()
+
+
+# ----------------------------------------------------------------------------
+# tasks
+# ----------------------------------------------------------------------------
+
+def parse_grid(spec: str, max_sum: Optional[float] = None) -> List[tuple]:
+    """'t=0.01:0.05:5,T=0.03:0.1:5' -> pairs (t, T) with t < T (and t + T < max_sum)."""
+    parts = {}
+    for item in spec.split(","):
+        name, _, rng = item.partition("=")
+        name = name.strip()
+        if name not in ("t", "T") or not rng:
+            raise ParameterError("grid", spec, "must look like t=START:STOP:COUNT,T=START:STOP:COUNT")
+        bits = rng.split(":")
+        try:
+            if len(bits) == 3:
+                vals = np.linspace(float(bits[0]), float(bits[1]), int(bits[2]))
+            else:
+                vals = np.array([float(b) for b in rng.split(";")])
+        except ValueError:
+            raise ParameterError("grid", spec, "ranges are START:STOP:COUNT (or values separated by ';')") from None
+        parts[name] = vals
+    if set(parts) != {"t", "T"}:
+        raise ParameterError("grid", spec, "needs both t= and T=")
+    pairs = [(float(a), float(b)) for a in parts["t"] for b in parts["T"] if a < b]
+    if max_sum is not None:
+        pairs = [p for p in pairs if p[0] + p[1] < max_sum]
+    return pairs
+
+
+def read_pairs(path) -> List[tuple]:
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows or not {"t", "T"} <= set(rows[0]):
+        raise ParameterError("pairs", str(path), "must be a CSV file with columns t and T")
+    return [(float(r["t"]), float(r["T"])) for r in rows]
+
+
+def run_task(task: dict) -> dict:
+    """One D* search; runs in a dask worker process.  Returns the database row."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    from . import __version__
+    from ._lammps import lammps_version
+    from .dstar import find_dstar
+
+    protocol = Protocol(**task["protocol"])
+    row = dict(task_key=task["key"], t=task["t"], T=task["T"], N=task["N"], Ec=task["Ec"], tol=task["tol"],
+               protocol=json.dumps(task["protocol"], sort_keys=True), beadchain_version=__version__,
+               lammps_version=lammps_version())
+    start = time.perf_counter()
+    try:
+        res = find_dstar(task["t"], task["T"], task["N"], tol=task["tol"], protocol=protocol, Ec=task["Ec"],
+                         workers=1, cache=task.get("cache"))
+        row.update(status="ok", dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
+                   outcome_lo=res.lo_run["outcome"], outcome_hi=res.hi_run["outcome"],
+                   eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"),
+                   runs=len(res.runs), wall_s=res.wall_s)
+    except BeadchainError as exc:  # reported, never turned into a number
+        row.update(status="no-dstar", message=str(exc), wall_s=time.perf_counter() - start)
+    row["finished_at"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return row
+
+
+def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: Protocol, Ec: float,
+               cache: Optional[str]) -> List[dict]:
+    tasks = []
+    for N in Ns:
+        for t, T in pairs:
+            Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=protocol)  # validate before anything runs
+            tasks.append(dict(key=task_key(t, T, N, Ec, tol, protocol), t=t, T=T, N=N, Ec=Ec, tol=tol,
+                              protocol=asdict(protocol), cache=cache))
+    return tasks
+
+
+def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: Optional[str] = None,
+              progress: bool = True) -> dict:
+    """Run the unfinished tasks on dask, writing each finished one to the database."""
+    conn = connect(db)
+    done = finished_keys(conn)
+    todo = [t for t in tasks if t["key"] not in done]
+    summary = dict(total=len(tasks), skipped=len(tasks) - len(todo), finished=0, failed=0)
+    if not todo:
+        conn.close()
+        return summary
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env={"OMP_NUM_THREADS": "1"})
+        client = Client(cluster)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="task", desc="sweep", file=__import__("sys").stderr)
+    start = time.perf_counter()
+    try:
+        futures = [client.submit(run_task, t, key=f"beadchain-{i}-{hash(t['key']) & 0xffffffff:x}", pure=False)
+                   for i, t in enumerate(todo)]
+        for fut in as_completed(futures):
+            row = fut.result()
+            write_row(conn, row)
+            summary["finished"] += 1
+            summary["failed"] += row["status"] != "ok"
+            if bar is not None:
+                running = sum(1 for f in futures if f.status == "pending")
+                bar.set_postfix_str(f"running/queued {running}")
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+        conn.close()
+    summary["wall_s"] = time.perf_counter() - start
+    return summary
+
+
+# ----------------------------------------------------------------------------
+# the lambda fit
+# ----------------------------------------------------------------------------
+
+def fit_lambda(sums: np.ndarray, dstars: np.ndarray) -> dict:
+    """Least squares through the origin, D* = lambda (t + T)."""
+    s = np.asarray(sums, dtype=float)
+    d = np.asarray(dstars, dtype=float)
+    n = len(s)
+    if n < 2:
+        raise BeadchainError(f"a lambda fit needs at least 2 points below the cut, got {n}")
+    lam = float(np.sum(s * d) / np.sum(s * s))
+    resid = d - lam * s
+    sigma2 = float(np.sum(resid**2) / (n - 1))
+    se = float(np.sqrt(sigma2 / np.sum(s * s)))
+    ratios = d / s
+    return dict(lam=lam, se=se, n=n, scatter=float(np.std(ratios, ddof=1)), rms_resid=float(np.sqrt(sigma2)))
+
+
+def fit_db(db, max_sum: float = 0.15) -> dict:
+    rows = [r for r in read_rows(db) if r["status"] == "ok"]
+    if not rows:
+        raise BeadchainError(f"no finished task with a D* in {db}")
+    out = {}
+    for N in sorted({r["N"] for r in rows}):
+        sel = [r for r in rows if r["N"] == N and r["t"] + r["T"] < max_sum]
+        if len(sel) >= 2:
+            out[N] = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel])
+    return out
+
+
+def paper_reference() -> dict:
+    """The paper's lambda values (data/paper_reference.json, installed as beadchain.data)."""
+    from importlib import resources
+
+    try:
+        found = resources.files("beadchain.data").joinpath("paper_reference.json")
+        if found.is_file():
+            return json.loads(found.read_text())
+    except ModuleNotFoundError:
+        pass
+    return json.loads((Path(__file__).resolve().parent.parent / "data" / "paper_reference.json").read_text())

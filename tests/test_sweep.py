@@ -1,0 +1,120 @@
+"""Sweeps: resumable after kill -9, safe with two writers, lambda fit, a LocalCluster run."""
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import beadchain as bc
+from beadchain.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, run_sweep, write_row
+
+PAIRS = [(0.02, 0.04), (0.02, 0.05), (0.03, 0.04), (0.03, 0.05)]
+
+
+def fake_row(i, t=0.02, T=0.04):
+    return dict(task_key=f"task-{i}", t=t, T=T, N=2, Ec=1e4, tol=1e-4, protocol="{}", status="ok",
+                dstar=1.2 * (t + T), lo=0.0, hi=0.0, err=0.0, runs=1, wall_s=0.0, finished_at="now")
+
+
+def test_grid_parsing_and_validation():
+    pairs = parse_grid("t=0.01:0.03:3,T=0.02:0.04:3", max_sum=0.06)
+    assert all(t < T and t + T < 0.06 for t, T in pairs)
+    with pytest.raises(bc.ParameterError, match="grid"):
+        parse_grid("t=0.01:0.03:3")
+    with pytest.raises(bc.ParameterError, match="t"):
+        make_tasks([(0.05, 0.03)], [2], 1e-4, bc.Protocol(), 1e4, None)
+
+
+def test_fit_on_synthetic_data_recovers_lambda():
+    rng = np.random.default_rng(1)
+    s = rng.uniform(0.03, 0.15, 40)
+    d = 1.4 * s + rng.normal(0, 1e-4, 40)
+    f = fit_lambda(s, d)
+    assert f["lam"] == pytest.approx(1.4, abs=4 * f["se"])
+    assert 0 < f["se"] < 1e-3 and f["n"] == 40
+    exact = fit_lambda(s, 1.25 * s)
+    assert exact["lam"] == pytest.approx(1.25, rel=1e-12) and exact["se"] < 1e-12
+
+
+WRITER = r"""
+import sys, time
+sys.path.insert(0, {root!r})
+from beadchain.sweep import connect, write_row
+conn = connect({db!r})
+for i in range({n}):
+    write_row(conn, dict(task_key="{tag}-%d" % i, t=0.02, T=0.04, N=2, Ec=1e4, tol=1e-4, protocol="{{}}",
+                         status="ok", dstar=0.07, runs=1, wall_s=0.0, finished_at="x"))
+    time.sleep({pause})
+"""
+
+
+def _writer(db, tag, n, pause):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    code = WRITER.format(root=root, db=str(db), n=n, tag=tag, pause=pause)
+    return subprocess.Popen([sys.executable, "-c", code])
+
+
+def test_two_concurrent_writers(tmp_path):
+    db = tmp_path / "r.sqlite"
+    a, b = _writer(db, "a", 200, 0.0), _writer(db, "b", 200, 0.0)
+    assert a.wait(120) == 0 and b.wait(120) == 0
+    rows = read_rows(db)
+    assert len(rows) == 400 and len({r["task_key"] for r in rows}) == 400
+    assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_kill_minus_9_loses_no_finished_row(tmp_path):
+    db = tmp_path / "r.sqlite"
+    p = _writer(db, "k", 100000, 0.001)
+    time.sleep(2.0)
+    p.send_signal(signal.SIGKILL)
+    p.wait(30)
+    rows = read_rows(db)
+    keys = [r["task_key"] for r in rows]
+    assert len(keys) > 10 and len(keys) == len(set(keys))
+    # every row is whole, and they are the first ones, in order: nothing lost in between
+    assert sorted(int(k.split("-")[1]) for k in keys) == list(range(len(keys)))
+    assert all(r["dstar"] == 0.07 and r["finished_at"] == "x" for r in rows)
+    assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_write_row_skips_duplicates(tmp_path):
+    conn = connect(tmp_path / "r.sqlite")
+    assert write_row(conn, fake_row(1)) and not write_row(conn, fake_row(1))
+
+
+SWEEP = [sys.executable, "-m", "beadchain.cli", "sweep", "--N", "2", "--grid", "t=0.02:0.03:2,T=0.04:0.05:2",
+         "--tol", "1e-3", "--workers", "2", "--no-progress"]
+
+
+def test_local_cluster_sweep_resumes_after_kill(tmp_path):
+    db = tmp_path / "sweep.sqlite"
+    env = dict(os.environ, BEADCHAIN_CACHE=str(tmp_path / "cache"))
+    cmd = SWEEP + ["--db", str(db), "--cache", str(tmp_path / "runs.jsonl")]
+    # first: kill -9 the whole sweep (and its workers) once one task is in the database
+    p = subprocess.Popen(cmd, env=env, start_new_session=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and p.poll() is None:
+        if db.exists() and len(read_rows(db)) >= 1:
+            break
+        time.sleep(0.2)
+    if p.poll() is None:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(30)
+    first = read_rows(db)
+    assert 1 <= len(first) <= 4
+    # then: the same command finishes the rest, with no duplicates
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = read_rows(db)
+    assert len(rows) == 4 and len({r["task_key"] for r in rows}) == 4
+    assert {(r["t"], r["T"]) for r in rows} == set(PAIRS)
+    assert all(r["status"] == "ok" and r["outcome_lo"] == "thick" and r["outcome_hi"] == "thin" for r in rows)
+    assert all(r["lammps_version"] and r["beadchain_version"] == bc.__version__ for r in rows)
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert "4 already finished, 0 run now" in again.stdout
