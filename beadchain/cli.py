@@ -335,28 +335,34 @@ def pitchfork_cmd(dstar_value, tol, delta, out_dir, **kw):
 @click.option("--N", "N", type=int, required=True, help="Segments per beam (integer >= 2).")
 @click.option("--t", "t", type=float, default=None, help="Thin beam thickness (optional: adds buckling strains and Bellini predictions).")
 @click.option("--T", "T", type=float, default=None, help="Thick beam thickness.")
+@click.option("--xi", "xi_value", type=float, default=None, help="Use this xi in the Bellini formulas instead of the chain's own xi_N (e.g. 0.75).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def theory_cmd(N, t, T, as_json):
-    """xi_N of the discrete chain and, given t and T, the buckling strains and the
-    leading-order Bellini-truss predictions D* = (t+T)(1/2 + sqrt(xi/2)), eps* = xi (t+T)^2."""
-    if N is None or N < 2:
+def theory_cmd(N, t, T, xi_value, as_json):
+    """xi_N of the discrete chain (linear stability) and, given t and T, the buckling strains
+    and the leading-order Bellini-truss pair: D* = (t+T)(1/2 + sqrt(xi/2)), eps* = xi (t+T)^2,
+    both from the closed form and, independently, from the discriminant 4p^3 + 27q^2 of the
+    pair's quartic energy (the pitchfork p = q = 0, solved numerically)."""
+    if N < 2:
         _fail(BeadchainError(f"invalid N = {N!r}: must be an integer >= 2"))
-    out = {"N": N, "xi_N": theory.xi(N), "xi_continuum": theory.xi(10**4) if N < 10**4 else theory.xi(N)}
+    x = theory.xi(N) if xi_value is None else xi_value
+    out = {"N": N, "xi_N": theory.xi(N), "xi_used": x, "pi2_over_3": 3.289868133696453,
+           "bellini_lambda": 0.5 + (x / 2) ** 0.5}
     if t is not None and T is not None:
         try:
             Scene(t=t, T=T, N=N, D=t + T)
         except BeadchainError as exc:
             _fail(exc)
+        d_num, e_num = theory.bellini_pitchfork(t, T, x)
         out.update(
             eps_b_thin=theory.buckling_strain(t, N), eps_b_thick=theory.buckling_strain(T, N),
-            bellini_lambda=0.5 + (theory.xi(N) / 2) ** 0.5,
-            bellini_dstar=theory.bellini_dstar(t, T, N), bellini_eps_star=theory.bellini_eps_star(t, T, N),
+            bellini_dstar=(t + T) * (0.5 + (x / 2) ** 0.5), bellini_eps_star=x * (t + T) ** 2,
+            discriminant_dstar=d_num, discriminant_eps_star=e_num, discriminant_lambda=d_num / (t + T),
         )
     if as_json:
         click.echo(json.dumps(out))
     else:
         for k, v in out.items():
-            click.echo(f"{k:16s} {v:.6g}" if isinstance(v, float) else f"{k:16s} {v}")
+            click.echo(f"{k:22s} {v:.6g}" if isinstance(v, float) else f"{k:22s} {v}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -21,6 +21,7 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 
 from .model import BeamConstants, contact_stiffness
 
@@ -154,3 +155,69 @@ def bellini_dstar(t: float, T: float, N: int = 2) -> float:
 def bellini_eps_star(t: float, T: float, N: int = 2) -> float:
     """Leading-order strain of the pitchfork, eps* = xi (t + T)^2."""
     return xi(N) * (t + T) ** 2
+
+
+# ----------------------------------------------------------------------------
+# The Bellini-truss pair through the discriminant of its quartic energy
+# ----------------------------------------------------------------------------
+#
+# A lone N = 2 chain with free-node deflection u has, to leading order in u and
+# eps (stiff stretching), the energy E = 2 tau [u^4 + (xi tau^2 - eps) u^2]
+# (for MODEL.md's constants xi = 1; other constants give other xi).  In contact
+# the two free nodes keep u - w = g = D - (t+T)/2; with the pair's mean
+# position m, u = m + g/2, w = m - g/2, the pair's energy is a quartic in m and
+# its equilibria are the roots of the cubic E'(m).  Written as a depressed cubic
+# y^3 + p y + q (m = y - c2/(3 c3)), the number of equilibria changes where the
+# discriminant 4p^3 + 27q^2 vanishes (a saddle-node: the snap), and the
+# pitchfork at which thick-snaps turns into thin-snaps is p = q = 0.
+
+def bellini_cubic(t: float, T: float, D: float, eps: float, xi_value: float = 1.0):
+    """Coefficients (c3, c2, c1, c0) of E'(m) for the Bellini-truss pair in contact."""
+    A, B = 2.0 * t, 2.0 * T
+    h = 0.5 * (D - 0.5 * (t + T))
+    at, aT = xi_value * t * t - eps, xi_value * T * T - eps
+    c3 = 4.0 * (A + B)
+    c2 = 12.0 * (A - B) * h
+    c1 = 12.0 * (A + B) * h * h + 2.0 * (A * at + B * aT)
+    c0 = 4.0 * (A - B) * h**3 + 2.0 * h * (A * at - B * aT)
+    return c3, c2, c1, c0
+
+
+def depressed_pq(c3, c2, c1, c0):
+    """p, q of the depressed cubic y^3 + p y + q equivalent to c3 m^3 + c2 m^2 + c1 m + c0."""
+    a, b, c = c2 / c3, c1 / c3, c0 / c3
+    p = b - a * a / 3.0
+    q = 2.0 * a**3 / 27.0 - a * b / 3.0 + c
+    return p, q
+
+
+def bellini_discriminant(t: float, T: float, D: float, eps: float, xi_value: float = 1.0) -> float:
+    """4 p^3 + 27 q^2 of the pair's equilibrium cubic (< 0: three equilibria, > 0: one)."""
+    p, q = depressed_pq(*bellini_cubic(t, T, D, eps, xi_value))
+    return 4.0 * p**3 + 27.0 * q * q
+
+
+def bellini_pitchfork(t: float, T: float, xi_value: float = 1.0):
+    """(D*, eps*) where p = q = 0, solved numerically from the cubic (not from the closed form).
+
+    p is linear in eps, so p = 0 gives eps(D); q(D, eps(D)) = 0 is then a 1D root in D.
+    """
+    s = t + T
+
+    def eps_on_p0(D):
+        p0, _ = depressed_pq(*bellini_cubic(t, T, D, 0.0, xi_value))
+        p1, _ = depressed_pq(*bellini_cubic(t, T, D, 1.0, xi_value))
+        return -p0 / (p1 - p0)
+
+    def q_of(D):
+        return depressed_pq(*bellini_cubic(t, T, D, eps_on_p0(D), xi_value))[1]
+
+    grid = np.linspace(0.5 * s * (1 + 1e-9), 4.0 * s, 400)
+    vals = [q_of(D) for D in grid]
+    for a, b, fa, fb in zip(grid, grid[1:], vals, vals[1:]):
+        if fa == 0.0:
+            return float(a), float(eps_on_p0(a))
+        if fa * fb < 0:
+            D = scipy.optimize.brentq(q_of, a, b, xtol=1e-15 * s, rtol=1e-15)
+            return float(D), float(eps_on_p0(D))
+    raise RuntimeError("no pitchfork (p = q = 0) found for D in ((t+T)/2, 4 (t+T))")
