@@ -128,6 +128,11 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
             return
         if progress is None:
             progress = sys.stderr.isatty()
+        from .numerics import resolve
+
+        num = resolve(scene)
+        if num.est_seconds > 10 and scene.protocol.protocol == "dynamic":
+            click.echo(f"note: {num.cost_summary()}", err=True)
         printer = _progress_printer(progress)
         dump = {"path": dump_path} if dump_path else None
         result = LammpsRunner(progress=printer).run(scene, dump=dump)

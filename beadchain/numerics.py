@@ -38,12 +38,21 @@ class Numerics:
     push_thin: float  # per free node
     push_thick: float
     protocol: str
+    est_steps: int  # steps to the expected snap strain 1.2 xi_N (t+T)^2 (or eps_max)
+    est_seconds: float  # from the measured cost per step on one core (see COST_PER_STEP)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def cost_summary(self) -> str:
+        return (f"dt = {self.dt:.3g} (limited by {self.dt_limit}), about {self.est_steps:.3g} steps to the "
+                f"expected snap, about {self.est_seconds:.3g} s on one core")
+
 
 MIN_CHECK_STEPS = 100
+# wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
+# about 1.5 us; N = 62: 130 atoms, about 10.5 us)
+COST_PER_STEP = (0.8e-6, 0.075e-6)
 
 
 def default_eps_max(scene: Scene) -> float:
@@ -88,6 +97,7 @@ def resolve(scene: Scene) -> Numerics:
     # kinetic energy can never exceed the work done by the drivers, which is below
     # the energy of both beams compressed straight to eps_max: (t + T) eps_max^2 / 2
     ke_max = 10.0 * 0.5 * (t + T) * eps_max**2
+    est_steps = int(min(eps_max, 1.2 * theory.xi(N) * (t + T) ** 2) / (rate * dt))
 
     return Numerics(
         rate=rate,
@@ -110,6 +120,8 @@ def resolve(scene: Scene) -> Numerics:
         push_thin=theory.push_per_node(t, N, p.push * t),
         push_thick=theory.push_per_node(T, N, p.push * T),
         protocol=p.protocol,
+        est_steps=est_steps,
+        est_seconds=est_steps * (COST_PER_STEP[0] + COST_PER_STEP[1] * 2 * (N + 3)),
     )
 
 

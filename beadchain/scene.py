@@ -62,7 +62,7 @@ class Protocol:
     """
 
     rate: Optional[float] = None
-    rate_factor: float = 0.02
+    rate_factor: float = 0.16
     gamma: Optional[float] = None
     damping_ratio: float = 1.0
     dt_factor: float = 0.25

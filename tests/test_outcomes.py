@@ -16,8 +16,10 @@ def test_outcome_both_sides(example_pair, N, D, expected):
     r = bc.run(bc.Scene(t, T, N, D))
     assert r.outcome == expected
     assert 0 < r.eps_contact <= r.eps_snap <= r.eps_decided
-    # stopped once certain: not run on to eps_max
-    assert r.eps_decided < 0.5 * r.numerics["eps_max"]
+    # stopped once certain: the last simulated step is the check that decided it
+    n = r.numerics
+    assert r.steps * n["rate"] * n["dt"] == pytest.approx(r.eps_decided, abs=n["rate"] * n["dt"] * 1.01)
+    assert r.eps_decided < n["eps_max"]
     s = r.series
     # the snapped beam's deflection changed sign; the other kept the side the pair ended on
     if expected == "thick":
@@ -66,9 +68,12 @@ def test_cli_text_output(example_pair):
 
 @pytest.mark.parametrize("N,D", [(2, 0.10), (2, 0.14), (4, 0.10), (4, 0.14)])
 def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
-    """Two protocols, one model: same outcome, contact and snap strains within 2%."""
+    """Two protocols, one model: same outcome, contact and snap strains within 2%.
+
+    At a slow rate (rate_factor 0.02): at the default 0.16 the dynamic contact and snap strains
+    lag the quasi-static ones by 2-4% (measured), while D* does not move (error study)."""
     t, T = example_pair
-    dyn = bc.run(bc.Scene(t, T, N, D))
+    dyn = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(rate_factor=0.02)))
     qs = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic")))
     assert qs.outcome == dyn.outcome
     assert qs.eps_contact == pytest.approx(dyn.eps_contact, rel=0.02)
