@@ -72,6 +72,12 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
     for tau, f in ((scene.t, numerics.push_thin), (scene.T, -numerics.push_thick)):
         u = np.linalg.solve(theory.lateral_stiffness(tau, scene.N), np.full(scene.N - 1, f))
         out.append(np.concatenate([[0.0, 0.0], u, [0.0, 0.0]]))
+    # never start in contact: close at most half of the gap (beams placed just above contact)
+    gap = scene.D - 0.5 * (scene.t + scene.T)
+    closing = float(np.max(out[0]) - np.min(out[1]))
+    if closing > 0.5 * gap:
+        scale = 0.5 * gap / closing
+        out = [o * scale for o in out]
     return tuple(out)
 
 

@@ -123,7 +123,7 @@ class Trajectory:
             return dict(outcome="unresolved", eps_contact=float(s[k, 0]), eps_snap=None, frame_contact=k, frame_decided=None)
         j = decided[0]
         outcome = STATE_CODES[int(s[j, 4])]
-        return dict(outcome=outcome, eps_contact=float(s[k, 0]), eps_snap=snap_strain(s[: j + 1], outcome),
+        return dict(outcome=outcome, eps_contact=float(s[k, 0]), eps_snap=snap_strain(s[: j + 1], outcome, float(s[k, 0])),
                     frame_contact=k, frame_decided=j)
 
     @property

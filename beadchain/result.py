@@ -75,15 +75,23 @@ class RunResult:
         )
 
 
-def snap_strain(series: np.ndarray, outcome: str) -> Optional[float]:
+def snap_strain(series: np.ndarray, outcome: str, eps_contact: Optional[float] = None) -> Optional[float]:
     """Strain at the last zero crossing of the snapped beam's deflection.
 
     series columns: eps, dthin, dthick.  For 'thick' the thick beam's deflection
     goes from negative to positive, for 'thin' the thin beam's from positive to
-    negative; for 'apart' the earlier of the two crossings.
+    negative; for 'apart' the earlier of the two crossings.  Only the samples from
+    the last one before contact on are searched, and the result is never below that
+    sample's strain (a beam pushed across zero within the check interval in which
+    contact began snaps at contact, to that resolution).
     """
     if series is None or len(series) < 2:
         return None
+    if eps_contact is not None:
+        first = int(np.searchsorted(series[:, 0], eps_contact))
+        series = series[max(0, first - 1):]
+        if len(series) < 2:
+            return None
     eps = series[:, 0]
 
     def crossing(values: np.ndarray, upward: bool) -> Optional[float]:
@@ -95,10 +103,17 @@ def snap_strain(series: np.ndarray, outcome: str) -> Optional[float]:
         a, b = s[i], s[i + 1]
         return float(eps[i] + (eps[i + 1] - eps[i]) * (-a) / (b - a))
 
+    def first_sign(values: np.ndarray, upward: bool) -> Optional[float]:
+        # already across zero at the first searched sample: snapped at contact
+        v = values[0] if upward else -values[0]
+        return float(eps[0]) if v > 0 else None
+
     if outcome == "thick":
-        return crossing(series[:, 2], upward=True)
+        c = crossing(series[:, 2], upward=True)
+        return c if c is not None else first_sign(series[:, 2], True)
     if outcome == "thin":
-        return crossing(series[:, 1], upward=False)
+        c = crossing(series[:, 1], upward=False)
+        return c if c is not None else first_sign(series[:, 1], False)
     if outcome == "apart":
         c = [x for x in (crossing(series[:, 2], True), crossing(series[:, 1], False)) if x is not None]
         return min(c) if c else None

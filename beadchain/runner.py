@@ -121,7 +121,7 @@ class LammpsRunner:
             Path(dump["path"] + ".json").write_text(json.dumps(meta, indent=1))
         if series.size and not np.all(np.isfinite(series)):
             raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
-        eps_s = snap_strain(series, outcome)
+        eps_s = snap_strain(series, outcome, eps_c)
         eps_decided = float(series[-1, 0]) if outcome in STATE_CODES.values() and len(series) else None
         return RunResult(
             scene=scene,

@@ -1,0 +1,89 @@
+"""Stability on stiff and extreme cases.
+
+Every cell either gives the same outcome with half the timestep, or ends with a clear
+error naming the limit that was hit (timestep, step or time budget, eps_max, overlap).
+Never NaN, never a silent wrong outcome, never a hang: each run has a wall-time budget.
+The default suite runs a slice; `pytest -m slow` runs the whole matrix.  With
+BEADCHAIN_MATRIX_LOG=FILE each cell's result and wall time are appended to FILE as JSON.
+"""
+import json
+import math
+import os
+import time
+
+import pytest
+
+import beadchain as bc
+from beadchain.errors import BudgetExceededError, ParameterError, SimulationError
+
+BASE = dict(t=0.026, T=0.072, N=4, Ec=1e4)
+
+
+def cell(t=BASE["t"], T=BASE["T"], N=BASE["N"], Ec=BASE["Ec"], D="mid"):
+    s = t + T
+    Dv = {"contact": 0.5 * s * 1.001, "mid": 1.3 * s, "far": s + 0.5}[D] if isinstance(D, str) else D
+    return dict(t=t, T=T, N=N, Ec=Ec, D=Dv, label=f"t={t:g} T={T:g} N={N} Ec={Ec:g} D={D}")
+
+
+MATRIX = (
+    [cell(Ec=e) for e in (1e3, 1e4, 1e6, 1e8)]
+    + [cell(t=0.002, T=0.0055), cell(t=0.01, T=0.0277), cell(t=0.1, T=0.2)]
+    + [cell(t=0.01, T=0.0105), cell(t=0.01, T=0.02), cell(t=0.01, T=0.1)]
+    + [cell(N=n) for n in (2, 3, 8, 62, 128, 200)]
+    + [cell(N=n, D=d) for n in (2, 62) for d in ("contact", "far")]
+    + [cell(N=2, Ec=1e8, D="contact"), cell(N=62, Ec=1e8)]
+)
+SLICE = [cell(N=2, Ec=1e3), cell(N=2, Ec=1e6), cell(N=3), cell(N=2, D="contact"), cell(N=2, D="far"),
+         cell(t=0.01, T=0.0105, N=2), cell(t=0.1, T=0.2, N=2)]
+
+CLEAR = ("timestep", "dt-factor", "budget", "eps-max", "eps_max", "overlap", "Ec", "wall-limit")
+
+
+def _check(c, wall_limit):
+    record = dict(cell=c["label"])
+    start = time.perf_counter()
+    outcomes = []
+    try:
+        for factor in (1.0, 0.5):
+            proto = bc.Protocol(dt_factor=bc.Protocol.dt_factor * factor, wall_limit=wall_limit)
+            r = bc.run(bc.Scene(c["t"], c["T"], c["N"], c["D"], Ec=c["Ec"], protocol=proto))
+            assert r.series is None or all(math.isfinite(v) for v in r.series.ravel())
+            outcomes.append(r.outcome)
+        record.update(result="same" if outcomes[0] == outcomes[1] else "DIFFERENT", outcomes=outcomes)
+    except (BudgetExceededError, SimulationError, ParameterError) as exc:
+        msg = str(exc)
+        record.update(result="error", error=type(exc).__name__, message=msg[:300], outcomes=outcomes)
+        assert any(k in msg for k in CLEAR), f"unclear error for {c['label']}: {msg}"
+    record["wall_s"] = round(time.perf_counter() - start, 2)
+    log = os.environ.get("BEADCHAIN_MATRIX_LOG")
+    if log:
+        with open(log, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
+    if record["result"] != "error":
+        assert outcomes[0] == outcomes[1], f"{c['label']}: {outcomes[0]} with dt, {outcomes[1]} with dt/2"
+    return record
+
+
+@pytest.mark.parametrize("c", SLICE, ids=lambda c: c["label"])
+def test_stability_slice(c):
+    _check(c, wall_limit=120)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("c", MATRIX, ids=lambda c: c["label"])
+def test_stability_matrix(c):
+    _check(c, wall_limit=900)
+
+
+def test_stiff_contact_timestep_and_cost_reported():
+    from beadchain.numerics import resolve
+
+    soft = resolve(bc.Scene(0.026, 0.072, 62, 0.15, Ec=1e4))
+    stiff = resolve(bc.Scene(0.026, 0.072, 62, 0.15, Ec=1e8))
+    assert stiff.dt_limit == "contact" and stiff.dt < soft.dt / 10
+    assert "limited by contact" in stiff.cost_summary() and stiff.est_seconds > 10 * soft.est_seconds
+
+
+def test_budget_is_a_clear_error():
+    with pytest.raises(BudgetExceededError, match="wall-time budget"):
+        bc.run(bc.Scene(0.026, 0.072, 62, 0.15, protocol=bc.Protocol(wall_limit=0.5)))
