@@ -192,6 +192,7 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
     click.echo(f"eps_snap  {fmt(res.lo_run.get('eps_snap'))} (low end), {fmt(res.hi_run.get('eps_snap'))} (high end)")
     click.echo(f"runs      {len(res.runs)} in {res.rounds} rounds, wall {res.wall_s:.1f} s")
     click.echo(f"error     {res.err_note}")
+    click.echo(f"regime    {res.regime}")
 
 
 @main.command("sweep")
@@ -237,15 +238,16 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
 @click.option("--db", "db_path", type=click.Path(exists=True, dir_okay=False), required=True, help="Database written by `beadchain sweep`.")
 @click.option("--max-sum", type=float, default=0.15, show_default=True, help="Fit over t + T below this.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Also write the figures (PNG and PDF) here.")
+@click.option("--include-unclean", is_flag=True, help="Also fit D* whose switch is set by contact before the thick beam buckles.")
 @click.option("--json", "as_json", is_flag=True, help="Print the fits as JSON.")
-def fit_cmd(db_path, max_sum, out_dir, as_json):
+def fit_cmd(db_path, max_sum, out_dir, include_unclean, as_json):
     """lambda_N from D* = lambda (t + T), least squares through the origin over t + T < --max-sum,
     with its standard error and the scatter of D*/(t+T), beside the paper's values."""
     from .plots import lambda_figures
     from .sweep import fit_db, paper_reference, read_rows
 
     try:
-        fits = fit_db(db_path, max_sum)
+        fits = fit_db(db_path, max_sum, include_unclean)
     except BeadchainError as exc:
         _fail(exc)
     paper = paper_reference()
@@ -253,11 +255,11 @@ def fit_cmd(db_path, max_sum, out_dir, as_json):
         click.echo(json.dumps(dict(fits={str(k): v for k, v in fits.items()}, paper=paper, max_sum=max_sum)))
     else:
         click.echo(f"D* = lambda (t + T), fit over t + T < {max_sum}")
-        click.echo(f"{'N':>4} {'n':>3} {'lambda':>9} {'std err':>8} {'scatter':>8}   paper (bead chains)")
+        click.echo(f"{'N':>4} {'n':>3} {'lambda':>9} {'std err':>8} {'scatter':>8} {'unclean out':>11}   paper (bead chains)")
         for N, f in fits.items():
             ref = paper["bead_chain"].get(str(N))
             refs = f"{ref['lambda']} +- {ref['err']}" if ref else "-"
-            click.echo(f"{N:>4} {f['n']:>3} {f['lam']:>9.4f} {f['se']:>8.4f} {f['scatter']:>8.4f}   {refs}")
+            click.echo(f"{N:>4} {f['n']:>3} {f['lam']:>9.4f} {f['se']:>8.4f} {f['scatter']:>8.4f} {f['excluded_unclean']:>11}   {refs}")
         click.echo(f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
                    f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}")
     if out_dir:

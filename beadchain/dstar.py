@@ -25,11 +25,50 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence
 
+import numpy as np
+
 from . import theory
 from .errors import ParameterError, SearchError
 from .scene import Protocol, Scene
 
 OutcomeFn = Callable[[Sequence[float]], List[dict]]
+CLEAN_MARGIN = 1.1  # a D* is clean where contact comes after 1.1 eps_b of the thick beam
+
+
+def _load_data(name: str) -> dict:
+    from importlib import resources
+
+    try:
+        return json.loads(resources.files("beadchain.data").joinpath(name).read_text())
+    except (ModuleNotFoundError, FileNotFoundError):
+        p = Path(__file__).resolve().parent.parent / "data" / name
+        return json.loads(p.read_text()) if p.exists() else {}
+
+
+def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
+    """Systematic error of D* from the protocol's finite rate, from the error-against-run-time
+    study (data/error_model.json): D* moves linearly with rate_factor * damping at small rates,
+    with a measured slope per N.  Unmeasured N take the largest measured slope.  Returns
+    (error, note)."""
+    model = _load_data("error_model.json")
+    slopes = {int(k): v for k, v in model.get("rate_slope", {}).items()}
+    if not slopes:
+        return 0.0, "no error model found: bracket half-width only"
+    if protocol.protocol == "quasistatic":
+        e = model.get("quasistatic_error", 0.0)
+        return e, f"quasi-static: {e:.1e} from the study"
+    from .numerics import resolve
+
+    rf = protocol.rate_factor
+    if protocol.rate is not None:  # express an explicit rate in rate_factor units
+        probe = resolve(Scene(t=t, T=2 * t, N=N, D=3 * t, protocol=protocol.replace(rate=None)))
+        rf = protocol.rate / probe.rate * protocol.rate_factor
+    zeta = protocol.damping_ratio if protocol.gamma is None else model.get("damping_ref", 0.5)
+    slope = slopes.get(N, max(slopes.values()))
+    scale = (t + T) / model.get("sum_ref", t + T)  # D*, and so its error, scales with t + T
+    e = abs(slope) * rf * zeta / model.get("damping_ref", 0.5) * scale
+    src = "measured" if N in slopes else f"largest measured slope (N = {max(slopes, key=slopes.get)})"
+    return e, f"rate error {e:.1e} ({src}: {abs(slope):.2g} x rate_factor x damping/{model.get('damping_ref', 0.5)})"
 
 
 @dataclass
@@ -40,7 +79,7 @@ class DstarResult:
     dstar: float
     lo: float
     hi: float
-    err: float  # bracket half-width (the protocol's systematic error is not included: see err_note)
+    err: float  # bracket half-width + the protocol's systematic error (see err_note)
     err_note: str
     lo_run: dict
     hi_run: dict
@@ -48,6 +87,9 @@ class DstarResult:
     rounds: int = 0
     wall_s: float = 0.0
     protocol: dict = field(default_factory=dict)
+    eps_b_thick: float = 0.0
+    clean: bool = True  # contact at both ends of the bracket well after the thick beam buckled
+    regime: str = ""
 
     @property
     def lam(self) -> float:
@@ -59,10 +101,33 @@ class DstarResult:
         return d
 
 
-def first_guess(t: float, T: float, N: int) -> float:
-    """A starting D near the expected D*: the Bellini-truss form with this chain's xi_N."""
+def _measured_lambdas() -> dict:
+    from importlib import resources
+
+    try:
+        text = resources.files("beadchain.data").joinpath("lambda_measured.json").read_text()
+    except (ModuleNotFoundError, FileNotFoundError):
+        p = Path(__file__).resolve().parent.parent / "data" / "lambda_measured.json"
+        text = p.read_text() if p.exists() else '{"lambda": {}}'
+    return {int(k): float(v) for k, v in json.loads(text)["lambda"].items()}
+
+
+def first_guess(t: float, T: float, N: int):
+    """A starting D near the expected D*, and how far off it may be (relative).
+
+    From this model's own measured lambda_N (data/lambda_measured.json), interpolated in
+    log N between measured N, or else the Bellini-truss form with this chain's xi_N.  The
+    guess only sets where the search starts, never its result.
+    """
+    table = _measured_lambdas()
+    if table:
+        Ns = sorted(table)
+        if Ns[0] <= N <= Ns[-1]:
+            lam = float(np.interp(math.log(N), [math.log(n) for n in Ns], [table[n] for n in Ns]))
+            spread = 0.03 if N in table else 0.08
+            return max(lam * (t + T), 0.5 * (t + T) * 1.05), spread
     lam = 0.5 + math.sqrt(theory.xi(N) / 2.0)
-    return max(lam * (t + T), 0.5 * (t + T) * 1.05)
+    return max(lam * (t + T), 0.5 * (t + T) * 1.05), 0.1
 
 
 class Searcher:
@@ -122,10 +187,13 @@ class Searcher:
         if nc and thin and min(nc) < max(thin):
             raise SearchError("no-contact below a thin outcome: the runs are inconsistent (check the push and eps_max)")
 
-    def search(self, guess: float) -> tuple:
+    def search(self, guess: float, spread: float = 0.1) -> tuple:
         K = self.K
-        spread = [guess * (1.0 + 0.1 * (i - (K - 1) / 2.0)) for i in range(K)]
-        self._eval([max(D, self.dmin) for D in spread])
+        if K == 1:
+            first = [guess]
+        else:
+            first = [guess * (1.0 + spread * (2.0 * i / (K - 1) - 1.0)) for i in range(K)]
+        self._eval([max(D, self.dmin) for D in first])
         # ---- bracketing
         while True:
             self._check_clean()
@@ -141,7 +209,8 @@ class Searcher:
                     raise SearchError(
                         f"even at D = {base:.6g}, just above (t+T)/2, the thick beam does not snap: no D* above contact"
                     )
-                new = [max(self.dmin, base / 1.3 ** (i + 1)) for i in range(K)]
+                step = 1.0 + max(spread, 0.05)
+                new = [max(self.dmin, base / step ** (i + 1)) for i in range(K)]
             else:
                 # only thick so far, or thick below no-contact
                 top = max(D for D, r in self.runs.items() if r["outcome"] == "thick")
@@ -149,7 +218,8 @@ class Searcher:
                     ceiling = min(nc)
                     new = [top + (ceiling - top) * (i + 1) / (K + 1) for i in range(K)]
                 else:
-                    new = [top * 1.3 ** (i + 1) for i in range(K)]
+                    step = 1.0 + max(spread, 0.05)
+                    new = [top * step ** (i + 1) for i in range(K)]
             self._eval(sorted(set(new)))
         # ---- multi-section
         while hi - lo > self.tol:
@@ -242,14 +312,23 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
 
     try:
         searcher = Searcher(evaluate, dmin=dmin, tol=tol, workers=workers, progress=progress)
-        lo, hi = searcher.search(guess or first_guess(t, T, N))
+        g, spread = first_guess(t, T, N)
+        lo, hi = searcher.search(guess or g, spread if guess is None else 0.03)
     finally:
         if pool:
             pool.shutdown()
     runs = [r for _, r in sorted(searcher.runs.items())]
+    perr, pnote = protocol_error(N, protocol, t, T)
+    eb = theory.buckling_strain(T, N)
+    ec = [searcher.runs[x].get("eps_contact") for x in (lo, hi)]
+    clean = all(e is not None and e > CLEAN_MARGIN * eb for e in ec)
+    regime = ("clean: contact after the thick beam buckled at both ends" if clean else
+              f"not clean: contact at eps_c = {min(e or 0 for e in ec):.4g} <= {CLEAN_MARGIN} x eps_b(T) = "
+              f"{CLEAN_MARGIN * eb:.4g}; the switch is set by contact before buckling (push- and rate-sensitive)")
     return DstarResult(
-        t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo),
-        err_note="bracket half-width only; the protocol's systematic error (rate, dt, Ec) is not yet measured",
+        eps_b_thick=eb, clean=clean, regime=regime,
+        t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo) + perr,
+        err_note=f"bracket half-width {0.5 * (hi - lo):.1e} + {pnote}",
         lo_run=searcher.runs[lo], hi_run=searcher.runs[hi], runs=runs, rounds=searcher.rounds,
         wall_s=time.perf_counter() - start, protocol=asdict(protocol),
     )

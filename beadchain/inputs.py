@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -22,7 +23,22 @@ from .model import BeamConstants
 from .numerics import Numerics, resolve
 from .scene import Scene
 
-TABLE_POINTS = 1801  # 0.1 degree spacing; spline interpolation of a smooth remainder
+def safe_table_length(at_least: int) -> int:
+    """Smallest table length n >= at_least for which theta = 180 degrees exactly falls in bin n-2.
+
+    LAMMPS's angle_table looks up bin int(theta / delta), delta = pi/(n-1), and then reads
+    entry bin+1: at theta = pi exactly (a perfectly straight triplet, cos = -1 after rounding)
+    the bin is n-1 for most n and the read falls one past the end of the table (uninitialised
+    memory; NaN there blew up a run).  For some n the product pi * (1/delta) rounds below n-1,
+    so the lookup stays inside.  IEEE double arithmetic, as in LAMMPS.
+    """
+    n = at_least
+    while int(math.pi * (1.0 / (math.pi / (n - 1)))) >= n - 1:
+        n += 1
+    return n
+
+
+TABLE_POINTS = safe_table_length(1801)  # about 0.1 degree spacing; spline of a smooth remainder
 
 INPUT_NAME = "in.beadchain"
 DATA_NAME = "beads.data"
@@ -46,6 +62,7 @@ def template_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "lammps_templates"
 
 
+@lru_cache(maxsize=1)
 def _environment() -> jinja2.Environment:
     loader = jinja2.FileSystemLoader(str(template_dir()))
     return jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
@@ -65,8 +82,7 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
     """Lateral offsets of the free nodes at the start: each beam's static (linear) response to
     its push at eps = 0, so the run starts at rest in equilibrium instead of with a sudden load.
 
-    This also keeps every turning angle away from exactly 0: LAMMPS's angle table reads one
-    entry past its end at theta = 180 degrees exactly (angle_table.cpp, uf_lookup).
+    Scaled down where it would close more than half the gap, so no run starts in contact.
     """
     out = []
     for tau, f in ((scene.t, numerics.push_thin), (scene.T, -numerics.push_thick)):
@@ -121,6 +137,16 @@ def bending_table_rows(kb: float, n: int = TABLE_POINTS):
     # dE/dtheta = -dE/dphi = -kb (phi - sin phi); force = -dE/dtheta, per radian, then per degree
     force = kb * (phi - np.sin(phi)) * (math.pi / 180.0)
     return list(zip(theta.tolist(), energy.tolist(), force.tolist()))
+
+
+@lru_cache(maxsize=32)
+def _table_text(kb_thin: float, kb_thick: float) -> str:
+    return _environment().get_template("bending.table.j2").render(
+        tables=[
+            dict(keyword="THIN", rows=bending_table_rows(kb_thin)),
+            dict(keyword="THICK", rows=bending_table_rows(kb_thick)),
+        ]
+    )
 
 
 def energy_scale(scene: Scene) -> float:
@@ -180,12 +206,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene),
         velocities=start is not None,
     )
-    table = env.get_template("bending.table.j2").render(
-        tables=[
-            dict(keyword="THIN", rows=bending_table_rows(S * thin.kb)),
-            dict(keyword="THICK", rows=bending_table_rows(S * thick.kb)),
-        ]
-    )
+    table = _table_text(S * thin.kb, S * thick.kb)
     script = env.get_template("scene.in.j2").render(**ctx)
     return {"input": script, "data": data, "table": table}
 

@@ -62,9 +62,9 @@ class Protocol:
     """
 
     rate: Optional[float] = None
-    rate_factor: float = 0.16
+    rate_factor: float = 0.08
     gamma: Optional[float] = None
-    damping_ratio: float = 1.0
+    damping_ratio: float = 0.5
     dt_factor: float = 0.25
     eps_max: Optional[float] = None
     push: float = 0.01

@@ -40,12 +40,14 @@ CREATE TABLE IF NOT EXISTS results (
     message TEXT,
     dstar REAL, lo REAL, hi REAL, err REAL,
     outcome_lo TEXT, outcome_hi TEXT, eps_snap_lo REAL, eps_snap_hi REAL,
+    eps_contact_lo REAL, eps_contact_hi REAL, eps_b_thick REAL, clean INTEGER,
     runs INTEGER, wall_s REAL,
     beadchain_version TEXT, lammps_version TEXT, finished_at TEXT
 )
 """
 COLUMNS = ["task_key", "t_thin", "t_thick", "N", "Ec", "tol", "protocol", "status", "message", "dstar", "lo", "hi", "err",
-           "outcome_lo", "outcome_hi", "eps_snap_lo", "eps_snap_hi", "runs", "wall_s", "beadchain_version",
+           "outcome_lo", "outcome_hi", "eps_snap_lo", "eps_snap_hi", "eps_contact_lo", "eps_contact_hi",
+           "eps_b_thick", "clean", "runs", "wall_s", "beadchain_version",
            "lammps_version", "finished_at"]
 
 
@@ -149,7 +151,8 @@ def run_task(task: dict) -> dict:
         row.update(status="ok", dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
                    outcome_lo=res.lo_run["outcome"], outcome_hi=res.hi_run["outcome"],
                    eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"),
-                   runs=len(res.runs), wall_s=res.wall_s)
+                   eps_contact_lo=res.lo_run.get("eps_contact"), eps_contact_hi=res.hi_run.get("eps_contact"),
+                   eps_b_thick=res.eps_b_thick, clean=int(res.clean), runs=len(res.runs), wall_s=res.wall_s)
     except BeadchainError as exc:  # reported, never turned into a number
         row.update(status="no-dstar", message=str(exc), wall_s=time.perf_counter() - start)
     row["finished_at"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -235,15 +238,18 @@ def fit_lambda(sums: np.ndarray, dstars: np.ndarray) -> dict:
     return dict(lam=lam, se=se, n=n, scatter=float(np.std(ratios, ddof=1)), rms_resid=float(np.sqrt(sigma2)))
 
 
-def fit_db(db, max_sum: float = 0.15) -> dict:
+def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
+    """lambda_N per N over t + T < max_sum; by default over clean D* only (see DstarResult.clean)."""
     rows = [r for r in read_rows(db) if r["status"] == "ok"]
     if not rows:
         raise BeadchainError(f"no finished task with a D* in {db}")
     out = {}
     for N in sorted({r["N"] for r in rows}):
-        sel = [r for r in rows if r["N"] == N and r["t"] + r["T"] < max_sum]
+        below = [r for r in rows if r["N"] == N and r["t"] + r["T"] < max_sum]
+        sel = below if include_unclean else [r for r in below if r.get("clean", 1)]
         if len(sel) >= 2:
             out[N] = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel])
+            out[N]["excluded_unclean"] = len(below) - len(sel)
     return out
 
 

@@ -4,8 +4,8 @@
     python scripts/bench_dstar.py [--out results/bench] [--workers 2] [--tol 1e-4]
 
 Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
-table.  Every search runs with the default protocol and no cache, one after the other, so
-the wall times are comparable on one machine in one run.
+table.  Every search runs with the default protocol and fresh caches, --repeat times,
+one after the other in one process, and the median wall time is reported.
 """
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ def main():
     ap.add_argument("--T", type=float, default=0.072)
     ap.add_argument("--N", type=int, action="append", default=None)
     ap.add_argument("--protocol", default="dynamic", choices=("dynamic", "quasistatic"))
+    ap.add_argument("--repeat", type=int, default=3, help="searches per N (fresh caches each); the median wall time is reported")
     args = ap.parse_args()
     Ns = args.N or [2, 4, 62]
 
@@ -34,22 +35,35 @@ def main():
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    import statistics
+    import tempfile
+
+    from beadchain import approach
+
     rows = []
     for N in Ns:
-        res = find_dstar(args.t, args.T, N, tol=args.tol, workers=args.workers,
-                         protocol=bc.Protocol(protocol=args.protocol), cache=None)
-        rows.append(dict(N=N, dstar=res.dstar, err=res.err, lam=res.lam, runs=len(res.runs),
-                         rounds=res.rounds, wall_s=res.wall_s, goal_s=GOALS.get(N)))
-        print(f"N={N}: D*={res.dstar:.6f} +- {res.err:.1e}  runs={len(res.runs)}  wall={res.wall_s:.1f} s", flush=True)
+        walls = []
+        for _ in range(args.repeat):
+            with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
+                os.environ["BEADCHAIN_CACHE"] = cache
+                approach._memo.clear()
+                res = find_dstar(args.t, args.T, N, tol=args.tol, workers=args.workers,
+                                 protocol=bc.Protocol(protocol=args.protocol), cache=None)
+            walls.append(res.wall_s)
+            print(f"N={N}: D*={res.dstar:.6f} +- {res.err:.1e}  runs={len(res.runs)}  wall={res.wall_s:.1f} s", flush=True)
+        rows.append(dict(N=N, dstar=res.dstar, err=res.err, lam=res.lam, runs=len(res.runs), rounds=res.rounds,
+                         wall_s=statistics.median(walls), wall_min=min(walls), wall_max=max(walls),
+                         goal_s=GOALS.get(N)))
     with open(out / "bench_dstar.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     lines = [f"t = {args.t}, T = {args.T}, tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}", "",
-             "| N | D* | error (bracket) | lambda | runs | rounds | wall s | goal s |", "|---|---|---|---|---|---|---|---|"]
+             "| N | D* | error (bracket) | lambda | runs | rounds | median wall s (min-max) | goal s |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['N']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['lam']:.4f} | {r['runs']} | {r['rounds']} | "
-                     f"{r['wall_s']:.1f} | {r['goal_s']} |")
+                     f"{r['wall_s']:.1f} ({r['wall_min']:.1f}-{r['wall_max']:.1f}) | {r['goal_s']} |")
     (out / "bench_dstar.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 CASES = [(0.026, 0.072), (0.01, 0.03)]
 KNOBS = {
-    ("dynamic", "rate_factor"): [0.02, 0.04, 0.08, 0.16, 0.32, 0.64],
-    ("dynamic", "damping_ratio"): [0.25, 0.5, 2.0],
+    ("dynamic", "rate_factor"): [0.01, 0.02, 0.04, 0.16, 0.32],
+    ("dynamic", "damping_ratio"): [0.25, 1.0, 2.0],
     ("dynamic", "dt_factor"): [0.1, 0.5],
     ("quasistatic", "check_strain_factor"): [0.25, 0.5, 1.0, 2.0, 4.0],
     ("dynamic", "Ec"): [1e3, 1e5, 1e6, 1e7],
@@ -55,6 +55,8 @@ def main():
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--tol", type=float, default=2e-5)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--skip", action="append", default=[], help="knob to leave out (e.g. check_strain_factor)")
+    ap.add_argument("--case", action="append", default=None, help="t,T (default: both cases)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,9 +76,12 @@ def main():
             w = csv.DictWriter(fh, fieldnames=FIELDS)
             if new:
                 w.writeheader()
+            cases = [tuple(float(x) for x in c.split(",")) for c in args.case] if args.case else CASES
             for N in args.N or [2, 4, 62]:
-                for t, T in CASES:
+                for t, T in cases:
                     for proto, knob, value, kw, Ec in settings(t, N):
+                        if knob in args.skip:
+                            continue
                         if (t, T, N, proto, knob, float(value)) in done:
                             continue
                         try:
@@ -104,18 +109,23 @@ def report(csv_path: Path, out: Path):
             r[k] = float(r[k])
         r["N"] = int(r["N"])
     lines = ["# Error of D* against run time", "",
-             "Reference per case: the dynamic D* at the slowest rate (rate_factor 0.02), with dt_factor 0.1",
-             "and damping_ratio 0.5 as further checks; its uncertainty is the spread of those three and the",
-             "half-width of their brackets.  Ec is a model error: D*(Ec) is extrapolated to Ec -> inf by a fit",
+             "Reference per case: D* is linear in the rate at small rates (measured), so D*_ref is the",
+             "Richardson extrapolation 2 D*(rate_factor 0.01) - D*(rate_factor 0.02) (default damping);",
+             "its uncertainty is the larger of the bracket half-widths and |D*(0.01) - D*_ref|.",
+             "Ec is a model error: D*(Ec) is extrapolated to Ec -> inf by a fit",
              "D* = D*_inf + a Ec^(-2/3) (overlaps scale as Ec^(-2/3)) over Ec >= 1e4.", ""]
     summary = []
     for key in sorted({(r["t"], r["T"], r["N"]) for r in rows}):
         sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key]
-        refs = [r for r in sub if (r["knob"], r["value"]) in (("rate_factor", 0.02), ("dt_factor", 0.1), ("damping_ratio", 0.5))]
-        if not refs:
+        r1 = [r for r in sub if (r["knob"], r["value"]) == ("rate_factor", 0.01)]
+        r2 = [r for r in sub if (r["knob"], r["value"]) == ("rate_factor", 0.02)]
+        if not r1:
             continue
-        ref = np.mean([r["dstar"] for r in refs])
-        ref_err = max(np.ptp([r["dstar"] for r in refs]) / 2, max((r["hi"] - r["lo"]) / 2 for r in refs))
+        if r2:
+            ref = 2 * r1[0]["dstar"] - r2[0]["dstar"]
+        else:
+            ref = r1[0]["dstar"]
+        ref_err = max((r1[0]["hi"] - r1[0]["lo"]) / 2, abs(r1[0]["dstar"] - ref))
         ec = sorted([(1e4 if r["knob"] == "default" else r["value"], r["dstar"]) for r in sub
                      if r["knob"] in ("Ec", "default") and (r["knob"] == "default" or r["value"] >= 1e4)])
         d_inf = None

@@ -78,3 +78,18 @@ def test_full_force_field_random_configuration():
     for got, want in ((f_thin, fm_thin + fc_thin), (f_thick, fm_thick + fc_thick)):
         scale = np.abs(want).max()
         np.testing.assert_allclose(got, want, atol=1e-9 * scale)
+
+
+def test_table_lookup_stays_inside_at_180_degrees():
+    """A straight triplet (theta = pi exactly) must not read past LAMMPS's angle table."""
+    import math
+
+    from beadchain.inputs import TABLE_POINTS
+
+    n = TABLE_POINTS
+    invdelta = 1.0 / (math.pi / (n - 1))
+    assert int(math.pi * invdelta) <= n - 2
+    # and a perfectly straight chain gets exactly zero bending force, finite everywhere
+    s = bc.Scene(0.026, 0.072, 4, 0.5)
+    f_thin, f_thick, _ = lammps_forces(s, chain_positions(4, -0.25), chain_positions(4, 0.25))
+    assert np.all(np.isfinite(f_thin)) and np.all(np.abs(f_thin) < 1e-15)
