@@ -20,6 +20,10 @@ from .errors import BeadchainError
 from .scene import PROTOCOLS, Protocol, Scene
 
 
+def _fmt(x) -> str:
+    return "-" if x is None else f"{x:.6g}"
+
+
 def _fail(exc: Exception):
     click.echo(f"Error: {exc}", err=True)
     sys.exit(2)
@@ -143,10 +147,9 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     if as_json:
         click.echo(json.dumps(result.to_dict()))
         return
-    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
     click.echo(f"outcome      {result.outcome}")
-    click.echo(f"eps_contact  {fmt(result.eps_contact)}")
-    click.echo(f"eps_snap     {fmt(result.eps_snap)}")
+    click.echo(f"eps_contact  {_fmt(result.eps_contact)}")
+    click.echo(f"eps_snap     {_fmt(result.eps_snap)}")
     click.echo(f"steps        {result.steps}")
     click.echo(f"dt           {result.dt:.4g}  (limited by {result.dt_limit})")
     click.echo(f"wall_s       {result.wall_s:.2f}")
@@ -156,7 +159,7 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @scene_options(with_D=False)
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L.")
 @click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section).")
-@click.option("--guess", type=float, default=None, help="First D to try. [default: (t+T)(1/2 + sqrt(xi_N/2))]")
+@click.option("--guess", type=float, default=None, help="First D to try (it changes the number of runs, not the result). [default: this model's measured lambda_N x (t+T), data/lambda_measured.json; else (t+T)(1/2 + sqrt(xi_N/2))]")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
 @click.option("--no-cache", is_flag=True, help="Do not read or write the run cache.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, runs, wall_s, ...); progress stays on stderr.")
@@ -186,10 +189,9 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
     if as_json:
         click.echo(json.dumps(res.to_dict()))
         return
-    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
     click.echo(f"D*        {res.dstar:.6g} +- {res.err:.2g}  (lambda = D*/(t+T) = {res.lam:.5g})")
     click.echo(f"bracket   [{res.lo:.6g} {res.lo_run['outcome']}, {res.hi:.6g} {res.hi_run['outcome']}]")
-    click.echo(f"eps_snap  {fmt(res.lo_run.get('eps_snap'))} (low end), {fmt(res.hi_run.get('eps_snap'))} (high end)")
+    click.echo(f"eps_snap  {_fmt(res.lo_run.get('eps_snap'))} (low end), {_fmt(res.hi_run.get('eps_snap'))} (high end)")
     click.echo(f"runs      {len(res.runs)} in {res.rounds} rounds, wall {res.wall_s:.1f} s")
     click.echo(f"error     {res.err_note}")
     click.echo(f"regime    {res.regime}")
@@ -290,10 +292,9 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
     if as_json:
         click.echo(json.dumps(dict(derived=d, snap_shape=shape, figures={k: str(v) for k, v in figs.items()})))
         return
-    fmt = lambda x: "-" if x is None else f"{x:.6g}"  # noqa: E731
     click.echo(f"outcome      {d['outcome']}  (from the trajectory)")
-    click.echo(f"eps_contact  {fmt(d['eps_contact'])}")
-    click.echo(f"eps_snap     {fmt(d['eps_snap'])}")
+    click.echo(f"eps_contact  {_fmt(d['eps_contact'])}")
+    click.echo(f"eps_snap     {_fmt(d['eps_snap'])}")
     for name, e in shape.items():
         kind = e["shape"] or "n/a (N = 2: no antisymmetric mode)"
         click.echo(f"{name:5s} beam before the snap: {kind}; eps = {e['eps']:.5g} vs Pandey 6.73 tau^2 = {e['pandey_eps']:.5g}")

@@ -32,7 +32,7 @@ from .errors import ParameterError, SearchError
 from .scene import Protocol, Scene
 
 OutcomeFn = Callable[[Sequence[float]], List[dict]]
-CLEAN_MARGIN = 1.1  # a D* is clean where contact comes after 1.1 eps_b of the thick beam
+CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
 
 def _load_data(name: str) -> dict:
@@ -322,7 +322,8 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
     eb = theory.buckling_strain(T, N)
     ec = [searcher.runs[x].get("eps_contact") for x in (lo, hi)]
     clean = all(e is not None and e > CLEAN_MARGIN * eb for e in ec)
-    regime = ("clean: contact after the thick beam buckled at both ends" if clean else
+    ratio = min(e or 0 for e in ec) / eb
+    regime = (f"clean: contact after the thick beam buckled at both ends (eps_c / eps_b(T) >= {ratio:.3f})" if clean else
               f"not clean: contact at eps_c = {min(e or 0 for e in ec):.4g} <= {CLEAN_MARGIN} x eps_b(T) = "
               f"{CLEAN_MARGIN * eb:.4g}; the switch is set by contact before buckling (push- and rate-sensitive)")
     return DstarResult(

@@ -67,7 +67,7 @@ class Protocol:
     damping_ratio: float = 0.5
     dt_factor: float = 0.25
     eps_max: Optional[float] = None
-    push: float = 0.01
+    push: float = 0.003
     check_strain: Optional[float] = None
     max_steps: Optional[int] = None
     wall_limit: float = 3600.0

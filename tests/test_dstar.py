@@ -78,3 +78,21 @@ def test_real_n2_search(tmp_path):
     again = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
     assert again.dstar == res.dstar
     assert again.wall_s < 0.2 * res.wall_s
+
+
+def test_error_model_from_the_study():
+    from beadchain.dstar import protocol_error
+
+    e2, _ = protocol_error(2, bc.Protocol(), 0.026, 0.072)
+    e4, note = protocol_error(4, bc.Protocol(), 0.026, 0.072)
+    e4_slow, _ = protocol_error(4, bc.Protocol(rate_factor=0.02), 0.026, 0.072)
+    assert e2 == 0.0 and 0 < e4 < 1e-4 and "measured" in note
+    assert e4_slow == pytest.approx(e4 / 4)
+    e_big, note = protocol_error(200, bc.Protocol(), 0.026, 0.072)
+    assert e_big > 0 and "largest measured" in note
+
+
+def test_search_result_reports_regime(tmp_path):
+    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    assert res.eps_b_thick > 0 and res.regime
+    assert res.clean == all(r["eps_contact"] > res.eps_b_thick for r in (res.lo_run, res.hi_run))
