@@ -135,9 +135,14 @@ def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> 
         sel = [r for r in rows if r["N"] == N]
         s = np.array([r["t"] + r["T"] for r in sel])
         d = np.array([r["dstar"] for r in sel])
-        inside = s < max_sum
-        ax.plot(s[inside], d[inside], "o", color="tab:blue", label="this model")
-        ax.plot(s[~inside], d[~inside], "o", mfc="none", color="tab:blue", label=f"t+T >= {max_sum} (not fitted)")
+        clean = np.array([bool(r.get("clean", 1)) for r in sel])
+        fitted = (s < max_sum) & clean
+        ax.plot(s[fitted], d[fitted], "o", color="tab:blue", label="this model (fitted)")
+        if np.any(~clean):
+            ax.plot(s[~clean], d[~clean], "o", mfc="none", color="gray", label="contact before thick buckles (not fitted)")
+        if np.any(clean & (s >= max_sum)):
+            ax.plot(s[clean & (s >= max_sum)], d[clean & (s >= max_sum)], "s", mfc="none", color="tab:blue",
+                    label=f"t+T >= {max_sum} (not fitted)")
         grid = np.linspace(0, max(s.max(), max_sum) * 1.05, 50)
         if N in fits:
             f = fits[N]

@@ -116,7 +116,10 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
         except (SimulationError, BudgetExceededError):
             raise
         except Exception as exc:
-            raise SimulationError(f"LAMMPS failed in the quasi-static run: {str(exc).strip()}") from None
+            raise SimulationError(
+                f"LAMMPS failed in the quasi-static run of {scene}: {str(exc).strip()} -- likely cause: the FIRE "
+                "minimiser's timestep is too large for the stiffest mode (lower --dt-factor, which scales it)"
+            ) from None
         finally:
             steps = drv.iterations
             drv.close()

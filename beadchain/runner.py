@@ -32,6 +32,7 @@ _HINTS = (
     ("Lost atoms", "beads left the box: the run blew up (timestep too large for the contact stiffness Ec, or far too fast a strain rate); lower --dt-factor or --rate"),
     ("Out of range atoms", "beads left the box: the run blew up; lower --dt-factor"),
     ("Fix halt condition", "kinetic energy ran away or a deflection became NaN: numerical blow-up; lower --dt-factor (the contact stiffness Ec sets the limit on stiff contacts)"),
+    ("Illegal angle in angle style table", "an angle became NaN: the positions blew up (timestep too large for the stiffest mode, usually stiff contact at high Ec); lower --dt-factor"),
     ("Neighbor list overflow", "too many contacts per bead: beads overlap far too much; lower --dt-factor or Ec"),
 )
 

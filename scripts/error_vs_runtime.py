@@ -57,6 +57,7 @@ def main():
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--skip", action="append", default=[], help="knob to leave out (e.g. check_strain_factor)")
     ap.add_argument("--case", action="append", default=None, help="t,T (default: both cases)")
+    ap.add_argument("--push", type=float, default=None, help="push of every row (default: the package default)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,6 +85,8 @@ def main():
                             continue
                         if (t, T, N, proto, knob, float(value)) in done:
                             continue
+                        if args.push is not None:
+                            kw = dict(kw, push=args.push)
                         try:
                             res = find_dstar(t, T, N, tol=args.tol, protocol=bc.Protocol(**kw), Ec=Ec,
                                              workers=args.workers, cache=out / "runs.jsonl")
@@ -110,17 +113,18 @@ def report(csv_path: Path, out: Path):
         r["N"] = int(r["N"])
     lines = ["# Error of D* against run time", "",
              "Reference per case: D* is linear in the rate at small rates (measured), so D*_ref is the",
-             "Richardson extrapolation 2 D*(rate_factor 0.01) - D*(rate_factor 0.02) (default damping);",
-             "its uncertainty is the larger of the bracket half-widths and |D*(0.01) - D*_ref|.",
+             "Richardson extrapolation 2 D*(r) - D*(2r) from the two slowest rates r, 2r (base damping);",
+             "its uncertainty is the larger of the bracket half-width at r and |D*(r) - D*_ref|.  A wall time of 0 marks a setting equal to one run before (cached).",
              "Ec is a model error: D*(Ec) is extrapolated to Ec -> inf by a fit",
              "D* = D*_inf + a Ec^(-2/3) (overlaps scale as Ec^(-2/3)) over Ec >= 1e4.", ""]
     summary = []
     for key in sorted({(r["t"], r["T"], r["N"]) for r in rows}):
         sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key]
-        r1 = [r for r in sub if (r["knob"], r["value"]) == ("rate_factor", 0.01)]
-        r2 = [r for r in sub if (r["knob"], r["value"]) == ("rate_factor", 0.02)]
-        if not r1:
+        rates = sorted((r for r in sub if r["knob"] == "rate_factor"), key=lambda r: r["value"])
+        if not rates:
             continue
+        r1 = rates[:1]
+        r2 = [r for r in rates if abs(r["value"] - 2 * r1[0]["value"]) < 1e-12]
         if r2:
             ref = 2 * r1[0]["dstar"] - r2[0]["dstar"]
         else:
@@ -153,18 +157,28 @@ def report(csv_path: Path, out: Path):
     import matplotlib.pyplot as plt
 
     keys = sorted({(r["t"], r["T"], r["N"]) for r in rows if "err" in r})
+    styles = {k: c for k, c in zip(sorted({(r["protocol"], r["knob"]) for r in rows}),
+                                   ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:gray"])}
     fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.8), squeeze=False)
     for ax, key in zip(axes[0], keys):
-        sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key and "err" in r]
+        # rows with wall time 0 repeat an earlier setting (served from the cache): not plotted
+        sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key and "err" in r and r["wall_s"] > 0.05]
         for (proto, knob) in sorted({(r["protocol"], r["knob"]) for r in sub}):
             pts = sorted((r["wall_s"], max(r["err"], 1e-6), r["value"]) for r in sub if (r["protocol"], r["knob"]) == (proto, knob))
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"{proto}: {knob}")
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", color=styles[(proto, knob)], label=f"{proto}: {knob}")
+            for w, e, v in pts:
+                ax.annotate(f"{v:g}", (w, e), fontsize=5, xytext=(2, 2), textcoords="offset points")
         ax.axhline(1e-4, color="k", lw=0.5, ls="--")
         ax.set_title(f"t={key[0]}, T={key[1]}, N={key[2]}", fontsize=9)
         ax.set_xlabel("wall time of the D* search [s]")
         ax.set_ylabel("|D* - D*_ref| (1e-6 floor)")
-    axes[0][0].legend(fontsize=6)
-    fig.tight_layout()
+    handles = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=len(handles), fontsize=7)
+    fig.subplots_adjust(bottom=0.28)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(out / "error_vs_runtime.png", dpi=120)
     print((out / "error_vs_runtime.md").read_text())
 
