@@ -177,6 +177,8 @@ class Searcher:
                 raise SearchError(f"at D = {D:.6g} both beams flipped away from each other (apart): no clean thick->thin switch")
             if r["outcome"] == "unresolved":
                 raise SearchError(f"at D = {D:.6g} the beams touched but nothing snapped by eps_max; raise --eps-max")
+            if r["outcome"] == "contact-regime":
+                raise SearchError(f"at D = {D:.6g}: {r.get('message', 'straight beams met')}; no D* above it")
         seq = [(D, r["outcome"]) for D, r in self._sorted() if r["outcome"] in ("thick", "thin")]
         switches = sum(1 for (_, a), (_, b) in zip(seq, seq[1:]) if a != b)
         if switches > 1 or (seq and switches == 1 and seq[0][1] != "thick"):
@@ -238,8 +240,13 @@ def _run_one(scene_dict: dict) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from .runner import LammpsRunner
 
+    from .errors import ContactRegimeError
+
     scene = Scene.from_dict(scene_dict)
-    res = LammpsRunner(reuse_approach=scene.protocol.protocol == "dynamic").run(scene)
+    try:
+        res = LammpsRunner(reuse_approach=scene.protocol.protocol == "dynamic").run(scene)
+    except ContactRegimeError as exc:
+        return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
                 wall_s=res.wall_s, steps=res.steps)
 

@@ -31,5 +31,11 @@ class BudgetExceededError(SimulationError):
     """A run hit its step or wall-time budget before its outcome was decided."""
 
 
+class ContactRegimeError(SimulationError):
+    """The beams touched before the thin beam buckled: D is so close to the overlap distance
+    (t+T)/2 that the outcome is set by contact between straight beams, which the model does
+    not define (measured: it changes with the timestep)."""
+
+
 class SearchError(BeadchainError, RuntimeError):
     """A D* search cannot produce a clean number (no clean thick->thin switch, ...)."""

@@ -25,7 +25,7 @@ from ._lammps import new_instance
 from .errors import BudgetExceededError, SimulationError
 from .inputs import energy_scale, write_inputs
 from .numerics import Numerics, resolve
-from .result import STATE_CODES, RunResult, snap_strain
+from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
 from .scene import Scene
 
 
@@ -124,6 +124,7 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
             steps = drv.iterations
             drv.close()
     series = np.asarray(series, dtype=float).reshape(-1, 5)
+    check_contact_regime(scene, eps_c, num.eb_thin)
     return RunResult(
         scene=scene,
         outcome=outcome,

@@ -75,6 +75,20 @@ class RunResult:
         )
 
 
+def check_contact_regime(scene, eps_contact, eb_thin: float):
+    """Raise ContactRegimeError when contact came before the thin beam's buckling strain."""
+    from .errors import ContactRegimeError
+
+    if eps_contact is not None and eps_contact < eb_thin:
+        gap = scene.D - 0.5 * (scene.t + scene.T)
+        raise ContactRegimeError(
+            f"the beams touched at eps_c = {eps_contact:.3g}, before the thin beam buckled (eps_b = {eb_thin:.3g}): "
+            f"D = {scene.D:.6g} is only {gap:.3g} above the overlap distance (t+T)/2 = {0.5 * (scene.t + scene.T):.6g}, "
+            "so straight beams meet and the outcome is not defined by the model (it changes with the timestep); "
+            "use a larger D"
+        )
+
+
 def snap_strain(series: np.ndarray, outcome: str, eps_contact: Optional[float] = None) -> Optional[float]:
     """Strain at the last zero crossing of the snapped beam's deflection.
 

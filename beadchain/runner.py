@@ -21,7 +21,7 @@ from ._lammps import new_instance
 from .errors import BudgetExceededError, SimulationError
 from .inputs import write_inputs
 from .numerics import Numerics, resolve
-from .result import STATE_CODES, RunResult, snap_strain
+from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
 from .scene import Scene
 
 ProgressFn = Callable[[dict], None]
@@ -122,6 +122,7 @@ class LammpsRunner:
             Path(dump["path"] + ".json").write_text(json.dumps(meta, indent=1))
         if series.size and not np.all(np.isfinite(series)):
             raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
+        check_contact_regime(scene, eps_c, num.eb_thin)
         eps_s = snap_strain(series, outcome, eps_c)
         eps_decided = float(series[-1, 0]) if outcome in STATE_CODES.values() and len(series) else None
         return RunResult(
