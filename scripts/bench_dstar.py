@@ -59,7 +59,7 @@ def main():
         w.writeheader()
         w.writerows(rows)
     lines = [f"t = {args.t}, T = {args.T}, tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}", "",
-             "| N | D* | error (bracket) | lambda | runs | rounds | median wall s (min-max) | goal s |",
+             "| N | D* | error (bracket + rate) | lambda | runs | rounds | median wall s (min-max) | goal s |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['N']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['lam']:.4f} | {r['runs']} | {r['rounds']} | "
