@@ -53,6 +53,7 @@ def scene_options(with_D: bool = True):
             click.option("--check-strain", type=float, default=None, help="Strain between checks of contact and outcome. [default: eps_b(thin)/200]"),
             click.option("--max-steps", type=int, default=None, help="Step budget per run. [default: what eps-max needs, +10%]"),
             click.option("--wall-limit", type=float, default=Protocol.wall_limit, show_default=True, help="Wall-time budget per run, in seconds."),
+            click.option("--force-tol", type=float, default=Protocol.force_tol, show_default=True, help="Quasi-static only: stop a minimisation below this force 2-norm, in units of the push on one thin node."),
         ]
         for o in reversed(opts):
             f = o(f)
@@ -66,7 +67,7 @@ def build_scene(kw: dict, D=None) -> Scene:
         rate=kw.pop("rate"), rate_factor=kw.pop("rate_factor"), gamma=kw.pop("gamma"),
         damping_ratio=kw.pop("damping_ratio"), dt_factor=kw.pop("dt_factor"), eps_max=kw.pop("eps_max"),
         push=kw.pop("push"), check_strain=kw.pop("check_strain"), max_steps=kw.pop("max_steps"),
-        wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"),
+        wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"), force_tol=kw.pop("force_tol"),
     )
     return Scene(t=kw.pop("t"), T=kw.pop("T"), N=kw.pop("N"), D=kw.pop("D") if D is None else D,
                  Ec=kw.pop("Ec"), protocol=proto)

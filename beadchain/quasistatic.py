@@ -42,10 +42,10 @@ class QuasiStaticDriver:
         self.lmp.file(str(self.paths["input"]))
         self.eps = 0.0
         self.pushing = True
-        # force tolerance (2-norm over all free nodes): 1e-6 of the push on one thin node,
-        # in the scaled units of the input
+        # force tolerance (2-norm over all free nodes): force_tol (default 1e-6) of the push on
+        # one thin node, in the scaled units of the input
         S = energy_scale(scene)
-        self.ftol = 1e-6 * S * self.num.push_thin
+        self.ftol = scene.protocol.force_tol * S * self.num.push_thin
         self.iterations = 0
 
     # -------------------------------------------------------------- state

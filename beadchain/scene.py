@@ -59,6 +59,8 @@ class Protocol:
     max_steps  step budget of the run (default: what eps_max needs, plus 10%).
     wall_limit wall-time budget of the run, in seconds.
     protocol  'dynamic' (damped molecular dynamics) or 'quasistatic'.
+    force_tol quasi-static only: a minimisation stops when the force 2-norm over the free
+              nodes is below force_tol times the push force on one thin node.
     """
 
     rate: Optional[float] = None
@@ -72,6 +74,7 @@ class Protocol:
     max_steps: Optional[int] = None
     wall_limit: float = 3600.0
     protocol: str = "dynamic"
+    force_tol: float = 1e-6
 
     def __post_init__(self):
         _finite("rate", self.rate, allow_none=True)
@@ -94,6 +97,7 @@ class Protocol:
             if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
                 raise ParameterError("max_steps", self.max_steps, "must be an integer >= 1")
         _finite("wall_limit", self.wall_limit)
+        _finite("force_tol", self.force_tol)
         if self.protocol not in PROTOCOLS:
             raise ParameterError("protocol", self.protocol, f"must be one of {', '.join(PROTOCOLS)}")
 

@@ -6,7 +6,7 @@
 For each case (t, T) in {(0.026, 0.072), (0.01, 0.03)} and each N, D* is computed
 with the default protocol and with one knob changed at a time:
   dynamic:      rate_factor, damping_ratio, dt_factor
-  quasi-static: check_strain (the strain step near contact and snap)
+  quasi-static: check_strain (the strain step near contact and snap), force_tol
   model:        the contact modulus Ec (MODEL.md's limit is hard contact, Ec -> inf)
 Rows are appended to error_vs_runtime.csv as they finish (an interrupted study resumes
 where it stopped; finished runs are also cached).  At the end the reference D*_ref of
@@ -27,6 +27,7 @@ KNOBS = {
     ("dynamic", "damping_ratio"): [0.25, 1.0, 2.0],
     ("dynamic", "dt_factor"): [0.1, 0.5],
     ("quasistatic", "check_strain_factor"): [0.25, 0.5, 1.0, 2.0, 4.0],
+    ("quasistatic", "force_tol"): [1e-4, 1e-5, 1e-7],
     ("dynamic", "Ec"): [1e3, 1e5, 1e6, 1e7],
 }
 FIELDS = ["t", "T", "N", "protocol", "knob", "value", "dstar", "lo", "hi", "runs", "wall_s", "eps_snap_lo", "eps_snap_hi"]
@@ -44,6 +45,8 @@ def settings(t, N):
                 yield (proto, knob, v, {}, v)
             elif knob == "check_strain_factor":
                 yield (proto, knob, v, {"protocol": "quasistatic", "check_strain": v * eb / 200.0}, 1e4)
+            elif knob == "force_tol":
+                yield (proto, knob, v, {"protocol": "quasistatic", "force_tol": v}, 1e4)
             else:
                 yield (proto, knob, v, {knob: v}, 1e4)
 
