@@ -42,7 +42,7 @@ class QuasiStaticDriver:
         self.lmp.file(str(self.paths["input"]))
         self.eps = 0.0
         self.pushing = True
-        # force tolerance (2-norm over all free nodes): force_tol (default 1e-6) of the push on
+        # force tolerance (2-norm over all free nodes): force_tol (default 1e-7) of the push on
         # one thin node, in the scaled units of the input
         S = energy_scale(scene)
         self.ftol = scene.protocol.force_tol * S * self.num.push_thin

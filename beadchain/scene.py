@@ -74,7 +74,7 @@ class Protocol:
     max_steps: Optional[int] = None
     wall_limit: float = 3600.0
     protocol: str = "dynamic"
-    force_tol: float = 1e-6
+    force_tol: float = 1e-7
 
     def __post_init__(self):
         _finite("rate", self.rate, allow_none=True)

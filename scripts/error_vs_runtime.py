@@ -179,7 +179,7 @@ def report(csv_path: Path, out: Path):
     for ax in axes[0]:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=len(handles), fontsize=7)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=max(1, len(handles)), fontsize=7)
     fig.subplots_adjust(bottom=0.28)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(out / "error_vs_runtime.png", dpi=120)
