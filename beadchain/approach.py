@@ -25,6 +25,7 @@ from typing import Optional
 
 import numpy as np
 
+from ._resources import cache_dir
 from .numerics import resolve
 from .scene import Scene
 
@@ -77,11 +78,6 @@ def overlap_distance(rel: np.ndarray, N: int, t: float, T: float) -> float:
 _memo: dict = {}
 
 
-def cache_dir() -> Path:
-    root = os.environ.get("BEADCHAIN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "beadchain")
-    return Path(root)
-
-
 def get_approach(scene: Scene, use_disk: bool = True) -> Approach:
     k = key(scene)
     if k in _memo:
@@ -109,7 +105,7 @@ def get_approach(scene: Scene, use_disk: bool = True) -> Approach:
 def compute_approach(scene: Scene) -> Approach:
     from ._lammps import new_instance
     from .inputs import write_inputs
-    from .runner import SimulationError
+    from .errors import SimulationError
 
     far = scene.replace(D=FAR)
     num = resolve(far)

@@ -179,9 +179,8 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
         cache = None if no_cache else (cache_path or default_cache_path())
 
         def progress(info):
-            lo = "-" if info["lo"] is None else f"{info['lo']:.6g}"
-            hi = "-" if info["hi"] is None else f"{info['hi']:.6g}"
-            click.echo(f"round {info['round']}: {info['runs']} runs, bracket [{lo}, {hi}]", err=True)
+            click.echo(f"round {info['round']}: {info['runs']} runs, bracket [{_fmt(info['lo'])}, {_fmt(info['hi'])}]",
+                       err=True)
 
         res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
                          workers=workers, guess=guess, cache=cache, progress=progress)
@@ -364,7 +363,7 @@ def theory_cmd(N, t, T, xi_value, as_json):
         d_num, e_num = theory.bellini_pitchfork(t, T, x)
         out.update(
             eps_b_thin=theory.buckling_strain(t, N), eps_b_thick=theory.buckling_strain(T, N),
-            bellini_dstar=(t + T) * (0.5 + (x / 2) ** 0.5), bellini_eps_star=x * (t + T) ** 2,
+            bellini_dstar=theory.bellini_dstar(t, T, x), bellini_eps_star=theory.bellini_eps_star(t, T, x),
             discriminant_dstar=d_num, discriminant_eps_star=e_num, discriminant_lambda=d_num / (t + T),
         )
     if as_json:

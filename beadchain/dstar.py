@@ -28,6 +28,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from . import theory
+from ._resources import cache_dir, data_json
 from .errors import ParameterError, SearchError
 from .scene import Protocol, Scene
 
@@ -35,34 +36,22 @@ OutcomeFn = Callable[[Sequence[float]], List[dict]]
 CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
 
-def _load_data(name: str) -> dict:
-    from importlib import resources
-
-    try:
-        return json.loads(resources.files("beadchain.data").joinpath(name).read_text())
-    except (ModuleNotFoundError, FileNotFoundError):
-        p = Path(__file__).resolve().parent.parent / "data" / name
-        return json.loads(p.read_text()) if p.exists() else {}
-
-
 def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     """Systematic error of D* from the protocol's finite rate, from the error-against-run-time
     study (data/error_model.json): D* moves linearly with rate_factor * damping at small rates,
     with a measured slope per N.  Unmeasured N take the largest measured slope.  Returns
     (error, note)."""
-    model = _load_data("error_model.json")
+    model = data_json("error_model.json", default={})
     slopes = {int(k): v for k, v in model.get("rate_slope", {}).items()}
     if not slopes:
         return 0.0, "no error model found: bracket half-width only"
     if protocol.protocol == "quasistatic":
         e = model.get("quasistatic_error", 0.0)
         return e, f"quasi-static: {e:.1e} from the study"
-    from .numerics import resolve
+    from .numerics import rate_unit
 
-    rf = protocol.rate_factor
-    if protocol.rate is not None:  # express an explicit rate in rate_factor units
-        probe = resolve(Scene(t=t, T=2 * t, N=N, D=3 * t, protocol=protocol.replace(rate=None)))
-        rf = protocol.rate / probe.rate * protocol.rate_factor
+    # an explicit rate, in rate_factor units
+    rf = protocol.rate_factor if protocol.rate is None else protocol.rate / rate_unit(t, N)
     zeta = protocol.damping_ratio if protocol.gamma is None else model.get("damping_ref", 0.5)
     slope = slopes.get(N, max(slopes.values()))
     scale = (t + T) / model.get("sum_ref", t + T)  # D*, and so its error, scales with t + T
@@ -102,14 +91,8 @@ class DstarResult:
 
 
 def _measured_lambdas() -> dict:
-    from importlib import resources
-
-    try:
-        text = resources.files("beadchain.data").joinpath("lambda_measured.json").read_text()
-    except (ModuleNotFoundError, FileNotFoundError):
-        p = Path(__file__).resolve().parent.parent / "data" / "lambda_measured.json"
-        text = p.read_text() if p.exists() else '{"lambda": {}}'
-    return {int(k): float(v) for k, v in json.loads(text)["lambda"].items()}
+    table = data_json("lambda_measured.json", default={"lambda": {}})["lambda"]
+    return {int(k): float(v) for k, v in table.items()}
 
 
 def first_guess(t: float, T: float, N: int):
@@ -284,8 +267,7 @@ class RunCache:
 
 
 def default_cache_path() -> Path:
-    root = os.environ.get("BEADCHAIN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "beadchain")
-    return Path(root) / "runs.jsonl"
+    return cache_dir() / "runs.jsonl"
 
 
 def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional[Protocol] = None,

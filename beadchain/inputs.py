@@ -12,13 +12,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 import jinja2
 import numpy as np
 
 from . import __version__, theory
+from ._resources import package_dir
 from .model import BeamConstants
 from .numerics import Numerics, resolve
 from .scene import Scene
@@ -53,13 +53,7 @@ def template_dir() -> Path:
     repository's top-level ``lammps_templates/``); in a source checkout that is not
     installed (or shadows the installed package) they are read from that folder directly.
     """
-    try:
-        found = Path(str(resources.files("beadchain.lammps_templates")))
-        if (found / "scene.in.j2").is_file():
-            return found
-    except ModuleNotFoundError:
-        pass
-    return Path(__file__).resolve().parent.parent / "lammps_templates"
+    return package_dir("beadchain.lammps_templates", "lammps_templates", "scene.in.j2")
 
 
 @lru_cache(maxsize=1)

@@ -12,7 +12,6 @@ import math
 from dataclasses import asdict, dataclass
 
 from . import theory
-from .model import BeamConstants
 from .scene import Scene
 
 
@@ -55,6 +54,12 @@ MIN_CHECK_STEPS = 100
 COST_PER_STEP = (0.8e-6, 0.075e-6)
 
 
+def rate_unit(t: float, N: int) -> float:
+    """The strain rate of rate_factor 1: the thin beam's buckling strain per radian of its
+    slowest bending oscillation, eps_b(t) * omega_1(t)."""
+    return theory.buckling_strain(t, N) * float(theory.bending_omegas(t, N)[0])
+
+
 def default_eps_max(scene: Scene) -> float:
     x = 3.0 * theory.xi(scene.N) * (scene.t + scene.T) ** 2
     return min(0.5, max(0.05, x))
@@ -68,7 +73,7 @@ def resolve(scene: Scene) -> Numerics:
     eb_thin = theory.buckling_strain(t, N)
     eb_thick = theory.buckling_strain(T, N)
 
-    rate = p.rate if p.rate is not None else p.rate_factor * eb_thin * omega1
+    rate = p.rate if p.rate is not None else p.rate_factor * rate_unit(t, N)
     gamma = p.gamma if p.gamma is not None else 2.0 * p.damping_ratio * omega1
 
     omegas = {
@@ -124,6 +129,3 @@ def resolve(scene: Scene) -> Numerics:
         est_seconds=est_steps * (COST_PER_STEP[0] + COST_PER_STEP[1] * 2 * (N + 3)),
     )
 
-
-def masses(scene: Scene) -> tuple[float, float]:
-    return BeamConstants(scene.t, scene.N).mass, BeamConstants(scene.T, scene.N).mass

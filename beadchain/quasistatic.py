@@ -113,7 +113,7 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
             raise SimulationError(f"could not set up the quasi-static run of {scene}: {exc}") from None
         try:
             outcome, eps_c, series = _drive(drv, num, start, progress)
-        except (SimulationError, BudgetExceededError):
+        except SimulationError:  # already explained (BudgetExceededError included)
             raise
         except Exception as exc:
             raise SimulationError(

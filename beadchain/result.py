@@ -38,7 +38,6 @@ class RunResult:
     wall_s: float
     numerics: dict = field(default_factory=dict)
     series: Optional[np.ndarray] = field(default=None, repr=False)
-    cached: bool = False
 
     def to_dict(self, series: bool = False) -> dict:
         d = dict(

@@ -103,7 +103,7 @@ class LammpsRunner:
         lmp = new_instance()
         try:
             outcome, eps_c, steps = self._drive(lmp, scene, num, paths, start)
-        except (SimulationError, BudgetExceededError):
+        except SimulationError:  # already explained (BudgetExceededError included)
             raise
         except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
             raise _explain(exc, scene, num) from None

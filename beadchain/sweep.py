@@ -22,7 +22,6 @@ import os
 import sqlite3
 import time
 from dataclasses import asdict
-from pathlib import Path
 from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
@@ -255,12 +254,6 @@ def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
 
 def paper_reference() -> dict:
     """The paper's lambda values (data/paper_reference.json, installed as beadchain.data)."""
-    from importlib import resources
+    from ._resources import data_json
 
-    try:
-        found = resources.files("beadchain.data").joinpath("paper_reference.json")
-        if found.is_file():
-            return json.loads(found.read_text())
-    except ModuleNotFoundError:
-        pass
-    return json.loads((Path(__file__).resolve().parent.parent / "data" / "paper_reference.json").read_text())
+    return data_json("paper_reference.json")

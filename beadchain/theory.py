@@ -80,12 +80,12 @@ def buckling_strain(tau: float, N: int, exact: bool = True) -> float:
     return 0.5 * (1.0 - math.sqrt(1.0 - 4.0 * x))
 
 
+@lru_cache(maxsize=256)
 def bending_omegas(tau: float, N: int) -> np.ndarray:
-    """Angular frequencies of the straight, unstrained chain's lateral (bending) modes."""
-    beam = BeamConstants(tau, N)
-    A, _ = _difference_matrices(N)
-    K = beam.kb / beam.l**2 * (A.T @ A)
-    return np.sqrt(np.linalg.eigvalsh(K) / beam.mass)
+    """Angular frequencies of the straight, unstrained chain's lateral (bending) modes (read-only)."""
+    om = np.sqrt(np.linalg.eigvalsh(lateral_stiffness(tau, N)) / BeamConstants(tau, N).mass)
+    om.flags.writeable = False
+    return om
 
 
 def lateral_stiffness(tau: float, N: int, eps: float = 0.0) -> np.ndarray:
@@ -147,14 +147,14 @@ def expected_contact_force(T: float) -> float:
 # Bellini truss (N = 2) leading-order predictions
 # ----------------------------------------------------------------------------
 
-def bellini_dstar(t: float, T: float, N: int = 2) -> float:
+def bellini_dstar(t: float, T: float, xi_value: float = 1.0) -> float:
     """Leading-order D* = (t + T)(1/2 + sqrt(xi/2)) (MODEL.md, Bellini-truss pair)."""
-    return (t + T) * (0.5 + math.sqrt(xi(N) / 2.0))
+    return (t + T) * (0.5 + math.sqrt(xi_value / 2.0))
 
 
-def bellini_eps_star(t: float, T: float, N: int = 2) -> float:
+def bellini_eps_star(t: float, T: float, xi_value: float = 1.0) -> float:
     """Leading-order strain of the pitchfork, eps* = xi (t + T)^2."""
-    return xi(N) * (t + T) ** 2
+    return xi_value * (t + T) ** 2
 
 
 # ----------------------------------------------------------------------------

@@ -48,7 +48,7 @@ def main():
     failed = [r for r in read_rows(out / "results.sqlite") if r["status"] != "ok"]
     figs = lambda_figures(rows, fits, paper, out, args.max_sum)
     task_wall = sum(r["wall_s"] or 0.0 for r in read_rows(out / "results.sqlite"))
-    lines = [f"# lambda_N: this model beside the paper", "",
+    lines = ["# lambda_N: this model beside the paper", "",
              f"{len(pairs)} pairs per N, t in {t_VALUES}, T in {T_VALUES}, t + T < {args.max_sum}; tol {args.tol}; "
              f"default protocol; {args.workers} workers.", "",
              "| N | pairs fitted | lambda (this model) | std. error | scatter of D*/(t+T) | paper (bead chains) |",

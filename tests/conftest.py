@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-import beadchain as bc
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,4 @@
 """Sweeps: resumable after kill -9, safe with two writers, lambda fit, a LocalCluster run."""
-import json
 import os
 import signal
 import sqlite3
@@ -11,7 +10,7 @@ import numpy as np
 import pytest
 
 import beadchain as bc
-from beadchain.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, run_sweep, write_row
+from beadchain.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, write_row
 
 PAIRS = [(0.02, 0.04), (0.02, 0.05), (0.03, 0.04), (0.03, 0.05)]
 

@@ -32,7 +32,6 @@ def test_discriminant_sign_counts_equilibria():
 
 def test_quartic_matches_model_energy_for_n2():
     """The reduced energy 2 tau [u^4 + (tau^2 - eps) u^2] is MODEL.md's N = 2 energy to leading order."""
-    import numpy as np
     from beadchain.model import BeamConstants, chain_energy_forces, chain_positions
 
     tau, eps = 0.03, 0.002
