@@ -10,7 +10,9 @@ to eps_max, the outcome is ``no-contact`` without any further run.
 
 The saved states fall on the run's check grid, so contact is detected at the
 same steps as in a run from eps = 0: the shortcut changes nothing but the cost
-(measured in tests/test_approach.py).
+(measured in tests/test_approach.py).  Quasi-static runs share their approach
+the same way: the path is the sequence of equilibria at the coarse strain steps
+(:func:`beadchain.quasistatic.compute_approach`), velocities zero.
 """
 from __future__ import annotations
 
@@ -91,7 +93,11 @@ def get_approach(scene: Scene, use_disk: bool = True) -> Approach:
             return ap
         except (OSError, ValueError, KeyError):
             pass  # unreadable: compute again
-    ap = compute_approach(scene)
+    if scene.protocol.protocol == "quasistatic":
+        from .quasistatic import compute_approach as compute
+    else:
+        compute = compute_approach
+    ap = compute(scene)
     _memo[k] = ap
     if use_disk:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -172,8 +172,12 @@ class Searcher:
         if nc and thin and min(nc) < max(thin):
             raise SearchError("no-contact below a thin outcome: the runs are inconsistent (check the push and eps_max)")
 
-    def search(self, guess: float, spread: float = 0.1) -> tuple:
+    def search(self, guess: float, spread: float = 0.1, min_step: float = 0.05) -> tuple:
+        """Bracket D* starting from ``guess`` (K points spread by +-``spread``), stepping
+        outward by factors of 1 + g with g = max(spread, min_step) doubling every round (so a
+        narrow start far from D* still brackets it in a few rounds), then multi-section to ``tol``."""
         K = self.K
+        grow = max(spread, min_step)
         if K == 1:
             first = [guess]
         else:
@@ -194,8 +198,9 @@ class Searcher:
                     raise SearchError(
                         f"even at D = {base:.6g}, just above (t+T)/2, the thick beam does not snap: no D* above contact"
                     )
-                step = 1.0 + max(spread, 0.05)
+                step = 1.0 + grow
                 new = [max(self.dmin, base / step ** (i + 1)) for i in range(K)]
+                grow = min(2.0 * grow, 1.0)
             else:
                 # only thick so far, or thick below no-contact
                 top = max(D for D, r in self.runs.items() if r["outcome"] == "thick")
@@ -203,8 +208,9 @@ class Searcher:
                     ceiling = min(nc)
                     new = [top + (ceiling - top) * (i + 1) / (K + 1) for i in range(K)]
                 else:
-                    step = 1.0 + max(spread, 0.05)
+                    step = 1.0 + grow
                     new = [top * step ** (i + 1) for i in range(K)]
+                    grow = min(2.0 * grow, 1.0)
             self._eval(sorted(set(new)))
         # ---- multi-section
         while hi - lo > self.tol:
@@ -227,7 +233,7 @@ def _run_one(scene_dict: dict) -> dict:
 
     scene = Scene.from_dict(scene_dict)
     try:
-        res = LammpsRunner(reuse_approach=scene.protocol.protocol == "dynamic").run(scene)
+        res = LammpsRunner(reuse_approach=True).run(scene)
     except ContactRegimeError as exc:
         return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
@@ -272,8 +278,15 @@ def default_cache_path() -> Path:
 
 def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional[Protocol] = None,
                Ec: float = 1e4, workers: int = 1, guess: Optional[float] = None,
-               cache: Optional[Path] = None, progress=None) -> DstarResult:
-    """D* for (t, T, N) by bracketing and multi-section with real runs."""
+               cache: Optional[Path] = None, progress=None, spread: Optional[float] = None) -> DstarResult:
+    """D* for (t, T, N) by bracketing and multi-section with real runs.
+
+    ``guess`` and ``spread`` (relative) set where the search starts; given a spread, the
+    bracketing also steps outward by that factor (a narrow start around a D* known from
+    another protocol).  Neither changes the bracket, only the number of runs.
+    """
+    if spread is not None and not 0 < spread < 0.5:
+        raise ParameterError("spread", spread, "must be in (0, 0.5)")
     protocol = protocol or Protocol()
     Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=protocol)  # validates everything but D
     dmin = 0.5 * (t + T) * (1.0 + 1e-6)
@@ -301,8 +314,11 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
 
     try:
         searcher = Searcher(evaluate, dmin=dmin, tol=tol, workers=workers, progress=progress)
-        g, spread = first_guess(t, T, N)
-        lo, hi = searcher.search(guess or g, spread if guess is None else 0.03)
+        g, s0 = first_guess(t, T, N)
+        if spread is not None:
+            lo, hi = searcher.search(guess or g, spread, min_step=spread)
+        else:
+            lo, hi = searcher.search(guess or g, s0 if guess is None else 0.03)
     finally:
         if pool:
             pool.shutdown()

@@ -32,15 +32,18 @@ from .scene import Scene
 class QuasiStaticDriver:
     """A LAMMPS instance holding a scene, moved through strain by minimisation."""
 
-    def __init__(self, scene: Scene, folder: Path, numerics: Optional[Numerics] = None):
+    def __init__(self, scene: Scene, folder: Path, numerics: Optional[Numerics] = None,
+                 start: Optional[dict] = None):
         if scene.protocol.protocol != "quasistatic":
             scene = scene.with_protocol(protocol="quasistatic")
         self.scene = scene
         self.num = numerics or resolve(scene)
-        self.paths = write_inputs(scene, folder, standalone=False, numerics=self.num)
+        if start is not None:
+            start = dict(start, vel=np.zeros_like(start["rel"]))
+        self.paths = write_inputs(scene, folder, standalone=False, numerics=self.num, start=start)
         self.lmp = new_instance()
         self.lmp.file(str(self.paths["input"]))
-        self.eps = 0.0
+        self.eps = 0.0 if start is None else float(start["eps"])
         self.pushing = True
         # force tolerance (2-norm over all free nodes): force_tol (default 1e-7) of the push on
         # one thin node, in the scaled units of the input
@@ -102,13 +105,28 @@ class QuasiStaticDriver:
         self.lmp.close()
 
 
-def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = None) -> RunResult:
-    """Quasi-static run of a scene: outcome, eps_c and eps_s to within check_strain."""
+def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = None,
+                    reuse_approach: bool = False) -> RunResult:
+    """Quasi-static run of a scene: outcome, eps_c and eps_s to within check_strain.
+
+    With ``reuse_approach`` the run starts from the last saved equilibrium of the shared
+    approach path (:func:`compute_approach`) before the strain at which the beams first
+    touch; the strain steps after it are the ones a run from eps = 0 takes.
+    """
     num = resolve(scene)
     start = time.perf_counter()
+    begin = None
+    if reuse_approach:
+        from .approach import start_for
+
+        begin = start_for(scene)
+        if begin == "no-contact":
+            return RunResult(scene=scene, outcome="no-contact", eps_contact=None, eps_snap=None, eps_decided=None,
+                             steps=0, dt=0.0, dt_limit="quasi-static (no timestep)",
+                             wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=None)
     with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
         try:
-            drv = QuasiStaticDriver(scene, Path(tmp), num)
+            drv = QuasiStaticDriver(scene, Path(tmp), num, start=begin)
         except Exception as exc:
             raise SimulationError(f"could not set up the quasi-static run of {scene}: {exc}") from None
         try:
@@ -140,9 +158,61 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
     )
 
 
+def _coarse_step(num: Numerics) -> float:
+    return 16.0 * num.check_strain
+
+
+def compute_approach(scene: Scene):
+    """The quasi-static path of both beams far apart, saved after every coarse step.
+
+    Before contact the quasi-static run takes only coarse steps (it halves a step only
+    across contact or a flip), so this path is the same equilibria, at the same strains,
+    as the one every run at a finite D follows until it touches.
+    """
+    from .approach import FAR, STOP_FACTOR, Approach, overlap_distance
+
+    far = scene.replace(D=FAR)
+    num = resolve(far)
+    per = scene.N + 3
+    x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
+    eps_l, dc_l, rel_l = [], [], []
+    stop_at = STOP_FACTOR * (scene.t + scene.T)
+    complete = True
+    start = time.perf_counter()
+    de = _coarse_step(num)
+    with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+        drv = QuasiStaticDriver(far, Path(tmp), num)
+        try:
+            drv.relax()
+            while True:
+                x = drv.positions()
+                x[:, 0] -= x0
+                eps_l.append(drv.eps)
+                rel_l.append(x)
+                dc_l.append(overlap_distance(x, scene.N, scene.t, scene.T))
+                if drv.eps >= num.eps_max:
+                    break
+                if dc_l[-1] > stop_at:
+                    complete = False
+                    break
+                if time.perf_counter() - start > num.wall_limit:
+                    raise BudgetExceededError(f"quasi-static approach run for {scene} exceeded its wall-time "
+                                              f"budget of {num.wall_limit:g} s at eps = {drv.eps:.5g}")
+                drv.set_strain(min(drv.eps + de, num.eps_max))
+                drv.relax()
+        except SimulationError:
+            raise
+        except Exception as exc:
+            raise SimulationError(f"quasi-static approach run for {scene} failed: {str(exc).strip()}") from None
+        finally:
+            drv.close()
+    rel = np.asarray(rel_l)
+    return Approach(np.asarray(eps_l), np.asarray(dc_l), rel, np.zeros_like(rel), complete)
+
+
 def _drive(drv: QuasiStaticDriver, num: Numerics, start: float, progress):
     fine = num.check_strain
-    coarse = fine * 16.0
+    coarse = _coarse_step(num)
     de = coarse
     drv.relax()
     series = [drv.observe()]

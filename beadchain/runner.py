@@ -77,7 +77,7 @@ class LammpsRunner:
         if scene.protocol.protocol == "quasistatic":
             from .quasistatic import run_quasistatic
 
-            return run_quasistatic(scene, progress=self.progress)
+            return run_quasistatic(scene, progress=self.progress, reuse_approach=self.reuse_approach and dump is None)
         if self.workdir is not None:
             return self._run_in(scene, Path(self.workdir), dump)
         with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:

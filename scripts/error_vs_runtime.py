@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
+from dataclasses import asdict
 from pathlib import Path
 
 CASES = [(0.026, 0.072), (0.01, 0.03)]
@@ -29,7 +31,8 @@ KNOBS = {
     ("quasistatic", "force_tol"): [1e-4, 1e-5, 1e-7],
     ("dynamic", "Ec"): [1e3, 1e5, 1e6, 1e7],
 }
-FIELDS = ["t", "T", "N", "protocol", "knob", "value", "dstar", "lo", "hi", "runs", "wall_s", "eps_snap_lo", "eps_snap_hi"]
+FIELDS = ["t", "T", "N", "protocol", "knob", "value", "dstar", "lo", "hi", "runs", "wall_s", "eps_snap_lo", "eps_snap_hi",
+          "Ec", "settings", "version", "workers"]
 
 
 def settings(t, N):
@@ -58,17 +61,24 @@ def main():
     ap.add_argument("--tol", type=float, default=2e-5)
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--skip", action="append", default=[], help="knob to leave out (e.g. check_strain_factor)")
+    ap.add_argument("--only", action="append", default=None, metavar="KNOB=VALUE",
+                    help="run just these settings, in this order (e.g. --only check_strain_factor=2)")
     ap.add_argument("--case", action="append", default=None, help="t,T (default: both cases)")
     ap.add_argument("--push", type=float, default=None, help="push of every row (default: the package default)")
+    ap.add_argument("--narrow", type=float, default=None, metavar="SPREAD",
+                    help="start quasi-static searches at the case's dynamic D*_ref +- SPREAD (relative), "
+                         "stepping out by SPREAD: fewer of the costly runs; the bracket is still found by runs")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "error_vs_runtime.csv"
     done = set()
+    previous = []
     if csv_path.exists():
         with open(csv_path) as fh:
-            for r in csv.DictReader(fh):
-                done.add((float(r["t"]), float(r["T"]), int(r["N"]), r["protocol"], r["knob"], float(r["value"])))
+            previous = list(csv.DictReader(fh))
+        for r in previous:
+            done.add((float(r["t"]), float(r["T"]), int(r["N"]), r["protocol"], r["knob"], float(r["value"])))
     if not args.report_only:
         import beadchain as bc
         from beadchain.dstar import find_dstar
@@ -82,27 +92,60 @@ def main():
             cases = [tuple(float(x) for x in c.split(",")) for c in args.case] if args.case else CASES
             for N in args.N or [2, 4, 62]:
                 for t, T in cases:
-                    for proto, knob, value, kw, Ec in settings(t, N):
+                    todo = list(settings(t, N))
+                    if args.only:
+                        wanted = [(k, float(v)) for k, v in (o.split("=") for o in args.only)]
+                        todo = [s for w in wanted for s in todo if (s[1], float(s[2])) == w]
+                    for proto, knob, value, kw, Ec in todo:
                         if knob in args.skip:
                             continue
                         if (t, T, N, proto, knob, float(value)) in done:
                             continue
                         if args.push is not None:
                             kw = dict(kw, push=args.push)
+                        prot = bc.Protocol(**kw)
+                        start = {}
+                        if args.narrow and proto == "quasistatic":
+                            ref = reference([r for r in previous if (float(r["t"]), float(r["T"]), int(r["N"])) == (t, T, N)])
+                            if ref is not None:
+                                start = dict(guess=ref[0], spread=args.narrow)
                         try:
-                            res = find_dstar(t, T, N, tol=args.tol, protocol=bc.Protocol(**kw), Ec=Ec,
-                                             workers=args.workers, cache=out / "runs.jsonl")
+                            res = find_dstar(t, T, N, tol=args.tol, protocol=prot, Ec=Ec,
+                                             workers=args.workers, cache=out / "runs.jsonl", **start)
                         except BeadchainError as exc:
                             print(f"t={t} T={T} N={N} {knob}={value}: {exc}", flush=True)
                             continue
                         row = dict(t=t, T=T, N=N, protocol=proto, knob=knob, value=value, dstar=res.dstar,
                                    lo=res.lo, hi=res.hi, runs=len(res.runs), wall_s=res.wall_s,
-                                   eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"))
+                                   eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"),
+                                   Ec=Ec, settings=json.dumps(asdict(prot), sort_keys=True), version=bc.__version__,
+                                   workers=args.workers)
                         w.writerow(row)
                         fh.flush()
+                        previous.append({k: str(v) for k, v in row.items()})
                         print(f"t={t} T={T} N={N} {proto} {knob}={value}: D*={res.dstar:.6f} "
                               f"runs={len(res.runs)} wall={res.wall_s:.1f}s", flush=True)
     report(csv_path, out)
+
+
+def reference(sub):
+    """(D*_ref, its uncertainty) of one case's rows: Richardson extrapolation of the two slowest
+    rates r, 2r; None without rate rows."""
+    rates = sorted((r for r in sub if r["knob"] == "rate_factor"), key=lambda r: float(r["value"]))
+    if not rates:
+        return None
+    r1 = rates[0]
+    d1, w1 = float(r1["dstar"]), float(r1["hi"]) - float(r1["lo"])
+    r2 = [r for r in rates if abs(float(r["value"]) - 2 * float(r1["value"])) < 1e-12]
+    ref = 2 * d1 - float(r2[0]["dstar"]) if r2 else d1
+    return ref, max(w1 / 2, abs(d1 - ref))
+
+
+def _push(row) -> str:
+    try:
+        return f"{json.loads(row.get('settings') or '')['push']:g}"
+    except (ValueError, KeyError, TypeError):
+        return "?"
 
 
 def report(csv_path: Path, out: Path):
@@ -122,16 +165,9 @@ def report(csv_path: Path, out: Path):
     summary = []
     for key in sorted({(r["t"], r["T"], r["N"]) for r in rows}):
         sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key]
-        rates = sorted((r for r in sub if r["knob"] == "rate_factor"), key=lambda r: r["value"])
-        if not rates:
+        if reference(sub) is None:
             continue
-        r1 = rates[:1]
-        r2 = [r for r in rates if abs(r["value"] - 2 * r1[0]["value"]) < 1e-12]
-        if r2:
-            ref = 2 * r1[0]["dstar"] - r2[0]["dstar"]
-        else:
-            ref = r1[0]["dstar"]
-        ref_err = max((r1[0]["hi"] - r1[0]["lo"]) / 2, abs(r1[0]["dstar"] - ref))
+        ref, ref_err = reference(sub)
         ec = sorted([(1e4 if r["knob"] == "default" else r["value"], r["dstar"]) for r in sub
                      if r["knob"] in ("Ec", "default") and (r["knob"] == "default" or r["value"] >= 1e4)])
         d_inf = None

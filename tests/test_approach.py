@@ -4,17 +4,24 @@ import pytest
 import beadchain as bc
 from beadchain.runner import LammpsRunner
 
+DYNAMIC = dict(rate_factor=0.16)
+QUASISTATIC = dict(protocol="quasistatic", check_strain=4e-5)
 
-@pytest.mark.parametrize("N,D", [(2, 0.10), (2, 0.14), (4, 0.14), (2, 0.6)])
-def test_reused_approach_gives_the_same_run(N, D, tmp_path, monkeypatch):
+
+@pytest.mark.parametrize("protocol,N,D", [
+    (DYNAMIC, 2, 0.10), (DYNAMIC, 2, 0.14), (DYNAMIC, 4, 0.14), (DYNAMIC, 2, 0.6),
+    (QUASISTATIC, 2, 0.10), (QUASISTATIC, 2, 0.14), (QUASISTATIC, 2, 0.6),
+], ids=lambda v: v.get("protocol", "dynamic") if isinstance(v, dict) else str(v))
+def test_reused_approach_gives_the_same_run(protocol, N, D, tmp_path, monkeypatch):
     monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
-    s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(rate_factor=0.16))
+    s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(**protocol))
     full = LammpsRunner().run(s)
     short = LammpsRunner(reuse_approach=True).run(s)
     assert short.outcome == full.outcome
     if full.eps_contact is None:
         assert short.eps_contact is None
     else:
+        # contact is found on the same check grid (dynamic) or strain steps (quasi-static)
         assert short.eps_contact == pytest.approx(full.eps_contact, rel=1e-12)
         # the restart shifts each beam by +-D/2: rounding-level differences (1e-16) grow through
         # the snap to about 1e-9 relative; 1e-6 is still far below the check resolution (0.5%)

@@ -41,6 +41,26 @@ def test_multisection_K_reaches_same_bracket_in_fewer_rounds():
     assert rounds[4] < rounds[2] < rounds[1]
 
 
+@pytest.mark.parametrize("dstar", [0.14941, 0.14950, 0.1510, 0.1450, 0.06, 0.3])
+def test_narrow_start_steps_out_by_its_spread(dstar):
+    # a start at a D* known from another protocol: first steps of the spread, not of 5%; the
+    # steps double, so a D* far away is still bracketed, with at most twice the runs of a wide start
+    s = Searcher(standin(dstar), dmin=0.049, tol=2e-5, workers=1)
+    lo, hi = s.search(0.149457, spread=5e-4, min_step=5e-4)
+    assert lo < dstar <= hi and hi - lo <= 2e-5
+    wide = Searcher(standin(dstar), dmin=0.049, tol=2e-5, workers=1)
+    wide.search(0.149457, spread=0.03)
+    if abs(dstar - 0.149457) < 1e-4:
+        assert len(s.runs) <= 4 < len(wide.runs)
+    else:
+        assert len(s.runs) <= 2 * len(wide.runs)
+
+
+def test_bad_spread_is_refused():
+    with pytest.raises(bc.ParameterError, match="spread"):
+        find_dstar(0.026, 0.072, 2, spread=0.7)
+
+
 def test_no_contact_above_comes_down():
     # only thick below 0.15, no-contact above 0.16: the thin window is narrow
     s = Searcher(standin(0.15, contact_limit=0.16), dmin=0.049, tol=1e-4, workers=2)
