@@ -161,10 +161,11 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L.")
 @click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section).")
 @click.option("--guess", type=float, default=None, help="First D to try (it changes the number of runs, not the result). [default: this model's measured lambda_N x (t+T), data/lambda_measured.json; else (t+T)(1/2 + sqrt(xi_N/2))]")
+@click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). A small spread (5e-4) around a D* known from the dynamic protocol makes a quasi-static cross-check cost a few runs. [default: from the first guess's scatter]")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
 @click.option("--no-cache", is_flag=True, help="Do not read or write the run cache.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, runs, wall_s, ...); progress stays on stderr.")
-def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
+def dstar_cmd(tol, workers, guess, spread, cache_path, no_cache, as_json, **kw):
     """Find the critical distance D* for (t, T, N) by bracketing and multi-section.
 
     Starts near the Bellini-truss estimate, expands until the low end gives
@@ -183,7 +184,7 @@ def dstar_cmd(tol, workers, guess, cache_path, no_cache, as_json, **kw):
                        err=True)
 
         res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
-                         workers=workers, guess=guess, cache=cache, progress=progress)
+                         workers=workers, guess=guess, cache=cache, progress=progress, spread=spread)
     except BeadchainError as exc:
         _fail(exc)
     if as_json:

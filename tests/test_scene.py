@@ -43,6 +43,13 @@ def test_cli_rejects_without_traceback(change, name, text):
     assert "Traceback" not in res.output
 
 
+@pytest.mark.parametrize("flags,name", [(["--spread", "0.7"], "spread"), (["--tol", "0"], "tol"),
+                                        (["--workers", "0"], "workers")])
+def test_cli_dstar_rejects_search_settings(flags, name):
+    res = CliRunner().invoke(main, ["dstar", "--t", "0.026", "--T", "0.072", "--N", "2", "--no-cache", *flags])
+    assert res.exit_code == 2 and f"invalid {name}" in res.output and "Traceback" not in res.output
+
+
 def test_cli_rejects_non_integer_N():
     res = CliRunner().invoke(main, ["run"] + _flags({**GOOD, "N": 2.5}))
     assert res.exit_code == 2 and "N" in res.output
