@@ -94,7 +94,7 @@ def main():
                 for t, T in cases:
                     todo = list(settings(t, N))
                     if args.only:
-                        wanted = [(k, float(v)) for k, v in (o.split("=") for o in args.only)]
+                        wanted = [_only(o, ap) for o in args.only]
                         todo = [s for w in wanted for s in todo if (s[1], float(s[2])) == w]
                     for proto, knob, value, kw, Ec in todo:
                         if knob in args.skip:
@@ -126,6 +126,17 @@ def main():
                         print(f"t={t} T={T} N={N} {proto} {knob}={value}: D*={res.dstar:.6f} "
                               f"runs={len(res.runs)} wall={res.wall_s:.1f}s", flush=True)
     report(csv_path, out)
+
+
+def _only(text: str, ap) -> tuple:
+    """'knob=value' (or 'default') of --only as (knob, value)."""
+    knob, _, value = text.partition("=")
+    if knob == "default":
+        return "default", 0.0
+    try:
+        return knob, float(value)
+    except ValueError:
+        ap.error(f"--only {text!r}: expected KNOB=VALUE (e.g. rate_factor=0.02) or 'default'")
 
 
 def reference(sub):
