@@ -27,6 +27,7 @@ from typing import Optional
 
 import numpy as np
 
+from . import __version__
 from ._resources import cache_dir
 from .numerics import resolve
 from .scene import Scene
@@ -60,6 +61,7 @@ STOP_FACTOR = 2.5
 def key(scene: Scene) -> str:
     d = scene.to_dict()
     d.pop("D")
+    d["version"] = __version__  # a saved approach of another version is not reused
     return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

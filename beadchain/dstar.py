@@ -27,7 +27,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import theory
+from . import __version__, theory
 from ._resources import cache_dir, data_json
 from .errors import ParameterError, SearchError
 from .scene import Protocol, Scene
@@ -256,7 +256,8 @@ class RunCache:
 
     @staticmethod
     def key(scene: Scene) -> str:
-        return json.dumps(scene.to_dict(), sort_keys=True)
+        # the package version is part of the key: a run of another version is not reused
+        return json.dumps(dict(scene.to_dict(), version=__version__), sort_keys=True)
 
     def get(self, scene: Scene) -> Optional[dict]:
         return self.data.get(self.key(scene))

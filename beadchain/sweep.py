@@ -50,12 +50,26 @@ COLUMNS = ["task_key", "t_thin", "t_thick", "N", "Ec", "tol", "protocol", "statu
            "lammps_version", "finished_at"]
 
 
-def connect(path) -> sqlite3.Connection:
-    conn = sqlite3.connect(str(path), timeout=120.0, isolation_level=None)
-    conn.execute("PRAGMA journal_mode=WAL")
+def connect(path, timeout: float = 120.0) -> sqlite3.Connection:
+    conn = sqlite3.connect(str(path), timeout=timeout, isolation_level=None)
+    conn.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
+    # switching a new file to WAL does not wait on SQLite's busy handler: when two processes
+    # open a new database at once, one gets "database is locked" at once (measured: 1 in 80
+    # openings).  Retry it, with the schema, until the timeout.
+    deadline = time.monotonic() + timeout
+    delay = 0.01
+    while True:
+        try:
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.execute(SCHEMA)
+            break
+        except sqlite3.OperationalError as exc:
+            if "locked" not in str(exc) and "busy" not in str(exc) or time.monotonic() > deadline:
+                conn.close()
+                raise
+            time.sleep(delay)
+            delay = min(2 * delay, 0.5)
     conn.execute("PRAGMA synchronous=FULL")
-    conn.execute("PRAGMA busy_timeout=120000")
-    conn.execute(SCHEMA)
     return conn
 
 

@@ -171,6 +171,10 @@ def report(csv_path: Path, out: Path):
              "Reference per case: D* is linear in the rate at small rates (measured), so D*_ref is the",
              "Richardson extrapolation 2 D*(r) - D*(2r) from the two slowest rates r, 2r (base damping);",
              "its uncertainty is the larger of the bracket half-width at r and |D*(r) - D*_ref|.  A wall time of 0 marks a setting equal to one run before (cached).",
+             "Every search starts from the same first guess and bisects to the same tolerance, so a setting whose runs",
+             "all gave the reference's outcomes ends on the same bracket: an error of 0 means below the bracket",
+             "half-width (about 1e-5), not zero.  Wall times are of the whole search, one worker unless the",
+             "workers column says otherwise, with the machine's other core busy with another search.",
              "Ec is a model error: D*(Ec) is extrapolated to Ec -> inf by a fit",
              "D* = D*_inf + a Ec^(-2/3) (overlaps scale as Ec^(-2/3)) over Ec >= 1e4.", ""]
     summary = []

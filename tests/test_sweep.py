@@ -1,6 +1,7 @@
 """Sweeps: resumable after kill -9, safe with two writers, lambda fit, a LocalCluster run."""
 import os
 import signal
+import multiprocessing
 import sqlite3
 import subprocess
 import sys
@@ -65,6 +66,31 @@ def test_two_concurrent_writers(tmp_path):
     rows = read_rows(db)
     assert len(rows) == 400 and len({r["task_key"] for r in rows}) == 400
     assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def _open_at_once(db, barrier, failures):
+    barrier.wait()
+    try:
+        connect(db).close()
+    except sqlite3.OperationalError:
+        with failures.get_lock():
+            failures.value += 1
+
+
+def test_many_processes_opening_a_new_database_at_once(tmp_path):
+    # switching a new file to WAL skips SQLite's busy handler: before connect() retried it,
+    # this failed 8 times in 600 openings here
+    ctx = multiprocessing.get_context("fork")
+    failures = ctx.Value("i", 0)
+    for i in range(150):
+        barrier = ctx.Barrier(4)
+        procs = [ctx.Process(target=_open_at_once, args=(tmp_path / f"{i}.sqlite", barrier, failures)) for _ in range(4)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(60)
+        assert all(p.exitcode == 0 for p in procs)
+    assert failures.value == 0
 
 
 def test_kill_minus_9_loses_no_finished_row(tmp_path):
