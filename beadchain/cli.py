@@ -196,6 +196,9 @@ def dstar_cmd(tol, workers, guess, spread, cache_path, no_cache, as_json, **kw):
     click.echo(f"runs      {len(res.runs)} in {res.rounds} rounds, wall {res.wall_s:.1f} s")
     click.echo(f"error     {res.err_note}")
     click.echo(f"regime    {res.regime}")
+    if not res.clean:
+        click.echo("warning   not clean: the +- above covers the numerics only, not the rate and push dependence "
+                   "of an unclean D* (see error)", err=True)
 
 
 @main.command("sweep")

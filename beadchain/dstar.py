@@ -277,6 +277,11 @@ def default_cache_path() -> Path:
     return cache_dir() / "runs.jsonl"
 
 
+UNCLEAN_NOTE = ("; NOT covered: this D* is not clean, and an unclean D* moves with the rate and the push by more "
+                "than this (measured on the sweep pairs: up to 1.5e-3 between rate_factor 0.08 and 0.02 for N = 4; "
+                "data/results/sweep_rate_check.md)")
+
+
 def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional[Protocol] = None,
                Ec: float = 1e4, workers: int = 1, guess: Optional[float] = None,
                cache: Optional[Path] = None, progress=None, spread: Optional[float] = None) -> DstarResult:
@@ -335,7 +340,7 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
     return DstarResult(
         eps_b_thick=eb, clean=clean, regime=regime,
         t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo) + perr,
-        err_note=f"bracket half-width {0.5 * (hi - lo):.1e} + {pnote}",
+        err_note=f"bracket half-width {0.5 * (hi - lo):.1e} + {pnote}" + ("" if clean else UNCLEAN_NOTE),
         lo_run=searcher.runs[lo], hi_run=searcher.runs[hi], runs=runs, rounds=searcher.rounds,
         wall_s=time.perf_counter() - start, protocol=asdict(protocol),
     )

@@ -193,10 +193,13 @@ def report(csv_path: Path, out: Path):
         lines += [f"## t = {key[0]}, T = {key[1]}, N = {key[2]}", "",
                   f"D*_ref = {ref:.6f} +- {ref_err:.1e} (numerical knobs converged); "
                   + (f"hard-contact extrapolation D*(Ec -> inf) = {d_inf:.6f}" if d_inf is not None else "no Ec extrapolation yet"),
-                  "", "| protocol | knob | value | D* | abs(D* - D*_ref) | runs | wall s |", "|---|---|---|---|---|---|---|"]
+                  "", "| protocol | knob | value | D* | bracket | abs(D* - D*_ref) | runs | wall s | workers | push |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in sub:
             r["err"] = abs(r["dstar"] - ref)
-            lines.append(f"| {r['protocol']} | {r['knob']} | {r['value']:g} | {r['dstar']:.6f} | {r['err']:.1e} | {r['runs']} | {r['wall_s']:.1f} |")
+            lines.append(f"| {r['protocol']} | {r['knob']} | {r['value']:g} | {r['dstar']:.6f} | "
+                         f"[{r['lo']:.6f}, {r['hi']:.6f}] | {r['err']:.1e} | {r['runs']} | {r['wall_s']:.1f} | "
+                         f"{r.get('workers') or '?'} | {_push(r)} |")
         lines.append("")
         summary.append((key, ref, ref_err, d_inf))
     (out / "error_vs_runtime.md").write_text("\n".join(lines) + "\n")

@@ -116,3 +116,10 @@ def test_search_result_reports_regime(tmp_path):
     res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
     assert res.eps_b_thick > 0 and res.regime
     assert res.clean == all(r["eps_contact"] > res.eps_b_thick for r in (res.lo_run, res.hi_run))
+
+
+def test_unclean_result_says_its_error_does_not_cover_it(tmp_path):
+    # N = 4, T/t = 5.3: contact comes before the thick beam buckles (sweep: unclean)
+    res = find_dstar(0.015, 0.08, 4, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    assert not res.clean and "not clean" in res.regime
+    assert "NOT covered" in res.err_note
