@@ -199,6 +199,9 @@ def dstar_cmd(tol, workers, guess, spread, cache_path, no_cache, as_json, **kw):
     if not res.clean:
         click.echo("warning   not clean: the +- above covers the numerics only, not the rate and push dependence "
                    "of an unclean D* (see error)", err=True)
+    if "NOT rate-converged" in res.err_note:
+        click.echo("warning   not rate-converged: the dynamic D* of this N and T/t still moves at rate_factor 0.005; "
+                   "the +- above is a lower bound (see error); --protocol quasistatic is the model's protocol", err=True)
 
 
 @main.command("sweep")

@@ -36,28 +36,57 @@ OutcomeFn = Callable[[Sequence[float]], List[dict]]
 CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
 
+def _slope_for(entry, ratio: float) -> float:
+    """A rate slope: a number, or [[max T/t, slope], ..., [None, slope]] by T/t."""
+    if isinstance(entry, (int, float)):
+        return float(entry)
+    for max_ratio, slope in entry:
+        if max_ratio is None or ratio <= max_ratio:
+            return float(slope)
+    return float(entry[-1][1])
+
+
 def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
-    """Systematic error of D* from the protocol's finite rate, from the error-against-run-time
-    study (data/error_model.json): D* moves linearly with rate_factor * damping at small rates,
-    with a measured slope per N.  Unmeasured N take the largest measured slope.  Returns
-    (error, note)."""
+    """Systematic error of D* from the protocol, from the measurements in data/error_model.json
+    (scripts/error_vs_runtime.py at two pairs, scripts/sweep_rate_check.py over the sweep's
+    pairs): D* moves linearly with rate_factor * damping at small rates, with a slope per N and
+    T/t range, scaled with t + T.  Unmeasured N take the largest measured slope for that T/t.
+    Where the dynamic D* was measured not to converge with the rate (N = 62, T/t <= 2) the note
+    says so: the error given there is a lower bound.  Returns (error, note)."""
     model = data_json("error_model.json", default={})
     slopes = {int(k): v for k, v in model.get("rate_slope", {}).items()}
     if not slopes:
         return 0.0, "no error model found: bracket half-width only"
+    ratio = T / t
     if protocol.protocol == "quasistatic":
-        e = model.get("quasistatic_error", 0.0)
-        return e, f"quasi-static: {e:.1e} from the study"
+        qs = model.get("quasistatic_error", 0.0)
+        if isinstance(qs, dict):  # per N; unmeasured N take the largest
+            qs = {int(k): v for k, v in qs.items()}
+            e = qs.get(N, max(qs.values()))
+            src = "measured" if N in qs else "largest measured"
+        else:
+            e, src = qs, "measured"
+        return e, f"quasi-static error {e:.1e} ({src}: spread of D* over the strain step and force tolerance in the study)"
     from .numerics import rate_unit
 
     # an explicit rate, in rate_factor units
     rf = protocol.rate_factor if protocol.rate is None else protocol.rate / rate_unit(t, N)
     zeta = protocol.damping_ratio if protocol.gamma is None else model.get("damping_ref", 0.5)
-    slope = slopes.get(N, max(slopes.values()))
+    if N in slopes:
+        slope, src = _slope_for(slopes[N], ratio), "measured"
+    else:
+        worst = max(slopes, key=lambda n: _slope_for(slopes[n], ratio))
+        slope, src = _slope_for(slopes[worst], ratio), f"largest measured slope (N = {worst})"
     scale = (t + T) / model.get("sum_ref", t + T)  # D*, and so its error, scales with t + T
     e = abs(slope) * rf * zeta / model.get("damping_ref", 0.5) * scale
-    src = "measured" if N in slopes else f"largest measured slope (N = {max(slopes, key=slopes.get)})"
-    return e, f"rate error {e:.1e} ({src}: {abs(slope):.2g} x rate_factor x damping/{model.get('damping_ref', 0.5)})"
+    note = f"rate error {e:.1e} ({src} at T/t = {ratio:.3g}: {abs(slope):.2g} x rate_factor x damping/{model.get('damping_ref', 0.5)})"
+    unconverged = {int(k): v for k, v in model.get("rate_unconverged", {}).items()}
+    limit = unconverged.get(N, max(unconverged.values()) if unconverged and N not in slopes else None)
+    if limit is not None and ratio <= limit:
+        note += (f"; NOT rate-converged: for N = {N if N in unconverged else max(unconverged)} and T/t <= {limit:g} "
+                 "the dynamic D* still moves between rate_factor 0.01 and 0.005, so this is a lower bound: "
+                 "use --protocol quasistatic (the model's protocol)")
+    return e, note
 
 
 @dataclass

@@ -106,10 +106,18 @@ def test_error_model_from_the_study():
     e2, _ = protocol_error(2, bc.Protocol(), 0.026, 0.072)
     e4, note = protocol_error(4, bc.Protocol(), 0.026, 0.072)
     e4_slow, _ = protocol_error(4, bc.Protocol(rate_factor=0.02), 0.026, 0.072)
-    assert e2 == 0.0 and 0 < e4 < 1e-4 and "measured" in note
+    assert 0 < e2 < 5e-5 and 0 < e4 < 1e-4 and "measured" in note
     assert e4_slow == pytest.approx(e4 / 4)
+    # near-equal beams are measured to be far more rate-sensitive (sweep_rate_check)
+    e4_close, _ = protocol_error(4, bc.Protocol(), 0.03, 0.04)
+    assert e4_close > 4 * e4
+    e62, note62 = protocol_error(62, bc.Protocol(), 0.026, 0.072)
+    e62_close, note62_close = protocol_error(62, bc.Protocol(), 0.03, 0.04)
+    assert "NOT rate-converged" not in note62 and "NOT rate-converged" in note62_close and e62_close > 10 * e62
     e_big, note = protocol_error(200, bc.Protocol(), 0.026, 0.072)
     assert e_big > 0 and "largest measured" in note
+    eq, noteq = protocol_error(4, bc.Protocol(protocol="quasistatic"), 0.01, 0.03)
+    assert eq > 1e-4 and "quasi-static" in noteq
 
 
 def test_search_result_reports_regime(tmp_path):
