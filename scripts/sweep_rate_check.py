@@ -28,6 +28,11 @@ def main():
     ap.add_argument("--out", default="results/sweep_rate_check")
     ap.add_argument("--report-only", action="store_true", help="only write OUT.md from OUT.jsonl")
     ap.add_argument("--clean-only", action="store_true", help="only the pairs whose D* is clean (the ones lambda fits use)")
+    ap.add_argument("--quasistatic", action="store_true",
+                    help="search with the quasi-static protocol instead (recorded as rate_factor 0), starting at the "
+                         "slowest dynamic D* already in OUT.jsonl (spread 0.5%%) or the sweep's")
+    ap.add_argument("--max-ratio", type=float, default=None, help="only pairs with T/t at most this")
+    ap.add_argument("--min-ratio", type=float, default=None, help="only pairs with T/t at least this")
     args = ap.parse_args()
     if args.report_only:
         return report(Path(args.out).with_suffix(".jsonl"), Path(args.out).with_suffix(".md"))
@@ -47,7 +52,12 @@ def main():
             except (ValueError, KeyError):
                 continue
     rows = [r for r in csv.DictReader(open(args.sweep)) if r["status"] == "ok"
-            and (not args.clean_only or r["clean"] in ("1", "True", "true"))]
+            and (not args.clean_only or r["clean"] in ("1", "True", "true"))
+            and (args.max_ratio is None or float(r["T"]) / float(r["t"]) <= args.max_ratio * (1 + 1e-9))
+            and (args.min_ratio is None or float(r["T"]) / float(r["t"]) >= args.min_ratio * (1 - 1e-9))]
+    previous = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()] if jsonl.exists() else []
+    if args.quasistatic:
+        args.rate_factor = [0.0]
     for N in args.N:
         for rf in args.rate_factor:
             for r in (r for r in rows if int(r["N"]) == N):
@@ -55,8 +65,15 @@ def main():
                 if (N, rf, t, T) in done:
                     continue
                 width = hi - lo
-                res = find_dstar(t, T, N, tol=width * 1.0001, protocol=bc.Protocol(rate_factor=rf),
-                                 guess=0.5 * (lo + hi), spread=0.5 * width / (0.5 * (lo + hi)), cache=cache)
+                if rf == 0.0:
+                    slow = sorted((p for p in previous if (p["N"], p["t"], p["T"]) == (N, t, T) and p["rate_factor"] > 0),
+                                  key=lambda p: p["rate_factor"])
+                    guess = slow[0]["dstar"] if slow else 0.5 * (lo + hi)
+                    res = find_dstar(t, T, N, tol=width * 1.0001, protocol=bc.Protocol(protocol="quasistatic"),
+                                     guess=guess, spread=0.005, cache=cache)
+                else:
+                    res = find_dstar(t, T, N, tol=width * 1.0001, protocol=bc.Protocol(rate_factor=rf),
+                                     guess=0.5 * (lo + hi), spread=0.5 * width / (0.5 * (lo + hi)), cache=cache)
                 shift = res.dstar - float(r["dstar"])
                 rec = dict(N=N, rate_factor=rf, t=t, T=T, dstar_sweep=float(r["dstar"]), err_sweep=float(r["err"]),
                            lo=res.lo, hi=res.hi, dstar=res.dstar, shift=shift, within=abs(shift) <= float(r["err"]),
@@ -77,7 +94,7 @@ def report(jsonl: Path, md: Path):
     lines = ["# Sweep D* re-run at other strain rates", "",
              "Each pair's D* searched again at rate_factor r, from the sweep's bracket to the same width.",
              "shift = D*(r) - D*(sweep); 'within' = |shift| <= the error the sweep states for that pair",
-             "(bracket half-width + the error model's rate error).", "",
+             "(bracket half-width + the error model's rate error).  rate_factor 0 = the quasi-static protocol.", "",
              "Clean pairs (contact after the thick beam buckled) are the ones the lambda fits use.", "",
              "| N | rate_factor | pairs | within stated error | median shift | largest abs(shift) (t, T) | median stated error | wall s |",
              "|---|---|---|---|---|---|---|---|"]
@@ -99,6 +116,12 @@ def report(jsonl: Path, md: Path):
     for N, rf in sorted({(r["N"], r["rate_factor"]) for r in recs}):
         sub = [r for r in recs if (r["N"], r["rate_factor"]) == (N, rf) and r["clean"]]
         if len(sub) < 2 or rf >= r0:
+            continue
+        if rf == 0.0:  # quasi-static: no extrapolation
+            f0 = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar_sweep"] for r in sub])
+            f1 = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar"] for r in sub])
+            lines.append(f"| {N} | quasi-static | {len(sub)} | {f0['lam']:.4f} +- {f0['se']:.4f} | "
+                         f"{f1['lam']:.4f} +- {f1['se']:.4f} | - |")
             continue
         sums = [r["t"] + r["T"] for r in sub]
         f0 = fit_lambda(sums, [r["dstar_sweep"] for r in sub])
