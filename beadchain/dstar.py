@@ -60,13 +60,13 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     ratio = T / t
     if protocol.protocol == "quasistatic":
         qs = model.get("quasistatic_error", 0.0)
-        if isinstance(qs, dict):  # per N; unmeasured N take the largest
-            qs = {int(k): v for k, v in qs.items()}
+        if isinstance(qs, dict):  # per N (a number or by T/t, as rate_slope); unmeasured N take the largest
+            qs = {int(k): _slope_for(v, ratio) for k, v in qs.items()}
             e = qs.get(N, max(qs.values()))
             src = "measured" if N in qs else "largest measured"
         else:
             e, src = qs, "measured"
-        return e, f"quasi-static error {e:.1e} ({src}: spread of D* over the strain step and force tolerance in the study)"
+        return e, f"quasi-static error {e:.1e} ({src}: spread of the quasi-static D* over its strain step and force tolerance, and its non-monotonic window, data/error_model.json)"
     from .numerics import rate_unit
 
     # an explicit rate, in rate_factor units
