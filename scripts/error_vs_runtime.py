@@ -215,8 +215,15 @@ def report(csv_path: Path, out: Path):
     keys = sorted({(r["t"], r["T"], r["N"]) for r in rows if "err" in r})
     styles = {k: c for k, c in zip(sorted({(r["protocol"], r["knob"]) for r in rows}),
                                    ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:gray"])}
-    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.8), squeeze=False)
-    for ax, key in zip(axes[0], keys):
+    cases = sorted({(k[0], k[1]) for k in keys}, reverse=True)
+    Ns = sorted({k[2] for k in keys})
+    fig, axes = plt.subplots(max(1, len(cases)), max(1, len(Ns)), figsize=(4.6 * max(1, len(Ns)), 3.6 * max(1, len(cases))),
+                             squeeze=False)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for key in keys:
+        ax = axes[cases.index((key[0], key[1]))][Ns.index(key[2])]
+        ax.set_visible(True)
         # rows with wall time 0 repeat an earlier setting (served from the cache): not plotted
         sub = [r for r in rows if (r["t"], r["T"], r["N"]) == key and "err" in r and r["wall_s"] > 0.05]
         for (proto, knob) in sorted({(r["protocol"], r["knob"]) for r in sub}):
@@ -229,12 +236,11 @@ def report(csv_path: Path, out: Path):
         ax.set_xlabel("wall time of the D* search [s]")
         ax.set_ylabel("|D* - D*_ref| (1e-6 floor)")
     handles = {}
-    for ax in axes[0]:
+    for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
     fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=max(1, len(handles)), fontsize=7)
-    fig.subplots_adjust(bottom=0.28)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(out / "error_vs_runtime.png", dpi=120)
     print((out / "error_vs_runtime.md").read_text())
 
