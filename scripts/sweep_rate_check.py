@@ -129,6 +129,22 @@ def report(jsonl: Path, md: Path):
         fx = fit_lambda(sums, [r["dstar"] - rf * (r["dstar_sweep"] - r["dstar"]) / (r0 - rf) for r in sub])
         lines.append(f"| {N} | {rf:g} | {len(sub)} | {f0['lam']:.4f} +- {f0['se']:.4f} | {f1['lam']:.4f} +- {f1['se']:.4f} | "
                      f"{fx['lam']:.4f} +- {fx['se']:.4f} |")
+    for N in sorted({r["N"] for r in recs}):
+        best = {}
+        for r in recs:  # per clean pair: quasi-static where measured, else the slowest rate
+            if r["N"] == N and r["clean"]:
+                k = (r["t"], r["T"])
+                rank = -1.0 if r["rate_factor"] == 0.0 else r["rate_factor"]
+                if k not in best or rank < best[k][0]:
+                    best[k] = (rank, r)
+        if len(best) >= 2 and any(rank == -1.0 for rank, _ in best.values()):
+            sub = [r for _, r in best.values()]
+            f = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar"] for r in sub])
+            nq = sum(rank == -1.0 for rank, _ in best.values())
+            lines += ["", f"N = {N}, every clean pair at its most converged D* ({nq} quasi-static, the rest at the slowest "
+                      f"rate): lambda = {f['lam']:.4f} +- {f['se']:.4f} over {f['n']} pairs; D*/(t+T) by T/t: "
+                      + ", ".join(f"{r['T'] / r['t']:.3g}: {r['dstar'] / (r['t'] + r['T']):.4f}"
+                                  for r in sorted(sub, key=lambda r: r["T"] / r["t"]))]
     lines += ["", "| N | rate_factor | t | T | D* sweep | D*(r) | shift | stated error | clean |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(recs, key=lambda r: (r["N"], r["rate_factor"], r["t"], r["T"])):
         lines.append(f"| {r['N']} | {r['rate_factor']:g} | {r['t']:g} | {r['T']:g} | {r['dstar_sweep']:.6f} | {r['dstar']:.6f} | "
