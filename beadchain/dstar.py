@@ -51,8 +51,8 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     (scripts/error_vs_runtime.py at two pairs, scripts/sweep_rate_check.py over the sweep's
     pairs): D* moves linearly with rate_factor * damping at small rates, with a slope per N and
     T/t range, scaled with t + T.  Unmeasured N take the largest measured slope for that T/t.
-    Where the dynamic D* was measured not to converge with the rate (N = 62, T/t <= 2) the note
-    says so: the error given there is a lower bound.  Returns (error, note)."""
+    Where the dynamic D* was measured far from the quasi-static one (N = 62, T/t <= 2) the
+    note says so: the error given there is a lower bound.  Returns (error, note)."""
     model = data_json("error_model.json", default={})
     slopes = {int(k): v for k, v in model.get("rate_slope", {}).items()}
     if not slopes:
@@ -84,7 +84,8 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     limit = unconverged.get(N, max(unconverged.values()) if unconverged and N not in slopes else None)
     if limit is not None and ratio <= limit:
         note += (f"; NOT rate-converged: for N = {N if N in unconverged else max(unconverged)} and T/t <= {limit:g} "
-                 "the dynamic D* still moves between rate_factor 0.01 and 0.005, so this is a lower bound: "
+                 "the dynamic D* was measured up to 7.8e-3 above the quasi-static one at the default rate, and at "
+                 "T/t = 1.33 still 5.4e-4 above it at rate_factor 0.005, so this is a lower bound: "
                  "use --protocol quasistatic (the model's protocol)")
     return e, note
 
