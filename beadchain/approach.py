@@ -110,22 +110,56 @@ def get_approach(scene: Scene, use_disk: bool = True) -> Approach:
     return ap
 
 
+class PathRecorder:
+    """The states of an approach run of ``scene``'s beams FAR apart, saved one by one.
+
+    ``far`` and ``num`` are the scene and numerics to run; ``add`` saves a state (absolute
+    positions in atom-ID order, velocities) and says whether the run should go on: not
+    past eps_max or the run's own budget (``last``), and not once beams D = STOP_FACTOR (t + T)
+    apart would already touch (the path is then incomplete).
+    """
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.far = scene.replace(D=FAR)
+        self.num = resolve(self.far)
+        per = scene.N + 3
+        self._x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
+        self._stop_at = STOP_FACTOR * (scene.t + scene.T)
+        self._eps, self._dc, self._rel, self._vel = [], [], [], []
+        self.complete = True
+
+    def add(self, eps: float, x: np.ndarray, v: np.ndarray, last: bool = False) -> bool:
+        rel = np.array(x, dtype=float)
+        rel[:, 0] -= self._x0
+        self._eps.append(float(eps))
+        self._rel.append(rel)
+        self._vel.append(np.asarray(v, dtype=float))
+        self._dc.append(overlap_distance(rel, self.scene.N, self.scene.t, self.scene.T))
+        if eps >= self.num.eps_max or last:
+            return False
+        if self._dc[-1] > self._stop_at:
+            self.complete = False
+            return False
+        return True
+
+    def approach(self) -> Approach:
+        return Approach(np.asarray(self._eps), np.asarray(self._dc), np.asarray(self._rel), np.asarray(self._vel),
+                        self.complete)
+
+
 def compute_approach(scene: Scene) -> Approach:
     from ._lammps import new_instance
     from .inputs import write_inputs
     from .errors import SimulationError
 
-    far = scene.replace(D=FAR)
-    num = resolve(far)
+    rec = PathRecorder(scene)
+    num = rec.num
     per = scene.N + 3
-    x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
     n_checks = max(1, num.max_steps // num.check_every)
     every = num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
-    eps_l, dc_l, rel_l, vel_l = [], [], [], []
-    stop_at = STOP_FACTOR * (scene.t + scene.T)
-    complete = True
     with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
-        paths = write_inputs(far, Path(tmp), standalone=False, numerics=num)
+        paths = write_inputs(rec.far, Path(tmp), standalone=False, numerics=num)
         lmp = new_instance()
         try:
             lmp.file(str(paths["input"]))
@@ -137,16 +171,7 @@ def compute_approach(scene: Scene) -> Approach:
                 v = np.empty((2 * per, 2))
                 x[ids - 1] = lmp.numpy.extract_atom("x")[:, :2]
                 v[ids - 1] = lmp.numpy.extract_atom("v")[:, :2]
-                x[:, 0] -= x0
-                eps = float(lmp.extract_variable("eps"))
-                eps_l.append(eps)
-                rel_l.append(x)
-                vel_l.append(v)
-                dc_l.append(overlap_distance(x, scene.N, scene.t, scene.T))
-                if eps >= num.eps_max or step >= num.max_steps:
-                    break
-                if dc_l[-1] > stop_at:
-                    complete = False
+                if not rec.add(float(lmp.extract_variable("eps")), x, v, last=step >= num.max_steps):
                     break
                 lmp.command(f"run {every} post no")
                 step += every
@@ -154,7 +179,7 @@ def compute_approach(scene: Scene) -> Approach:
             raise SimulationError(f"approach run for {scene} failed: {str(exc).strip()}") from None
         finally:
             lmp.close()
-    return Approach(np.asarray(eps_l), np.asarray(dc_l), np.asarray(rel_l), np.asarray(vel_l), complete)
+    return rec.approach()
 
 
 def start_for(scene: Scene, use_disk: bool = True) -> Optional[object]:

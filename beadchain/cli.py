@@ -199,7 +199,7 @@ def dstar_cmd(tol, workers, guess, spread, cache_path, no_cache, as_json, **kw):
     if not res.clean:
         click.echo("warning   not clean: the +- above covers the numerics only, not the rate and push dependence "
                    "of an unclean D* (see error)", err=True)
-    if "NOT rate-converged" in res.err_note:
+    if not res.rate_converged:
         click.echo("warning   not rate-converged: for this N and T/t the dynamic D* was measured far from the quasi-static one; "
                    "the +- above is a lower bound (see error); --protocol quasistatic is the model's protocol", err=True)
 

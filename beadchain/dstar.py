@@ -53,10 +53,15 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     T/t range, scaled with t + T.  Unmeasured N take the largest measured slope for that T/t.
     Where the dynamic D* was measured far from the quasi-static one (N = 62, T/t <= 2) the
     note says so: the error given there is a lower bound.  Returns (error, note)."""
-    model = data_json("error_model.json", default={})
+    e, note, _ = _protocol_error(data_json("error_model.json", default={}), N, protocol, t, T)
+    return e, note
+
+
+def _protocol_error(model: dict, N: int, protocol: Protocol, t: float, T: float) -> tuple:
+    """(error, note, rate_converged) of :func:`protocol_error` from the loaded error model."""
     slopes = {int(k): v for k, v in model.get("rate_slope", {}).items()}
     if not slopes:
-        return 0.0, "no error model found: bracket half-width only"
+        return 0.0, "no error model found: bracket half-width only", True
     ratio = T / t
     if protocol.protocol == "quasistatic":
         qs = model.get("quasistatic_error", 0.0)
@@ -66,7 +71,7 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
             src = "measured" if N in qs else "largest measured"
         else:
             e, src = qs, "measured"
-        return e, f"quasi-static error {e:.1e} ({src}: spread of the quasi-static D* over its strain step and force tolerance, and its non-monotonic window, data/error_model.json)"
+        return e, f"quasi-static error {e:.1e} ({src}: spread of the quasi-static D* over its strain step and force tolerance, and its non-monotonic window, data/error_model.json)", True
     from .numerics import rate_unit
 
     # an explicit rate, in rate_factor units
@@ -82,12 +87,13 @@ def protocol_error(N: int, protocol: Protocol, t: float, T: float) -> tuple:
     note = f"rate error {e:.1e} ({src} at T/t = {ratio:.3g}: {abs(slope):.2g} x rate_factor x damping/{model.get('damping_ref', 0.5)})"
     unconverged = {int(k): v for k, v in model.get("rate_unconverged", {}).items()}
     limit = unconverged.get(N, max(unconverged.values()) if unconverged and N not in slopes else None)
-    if limit is not None and ratio <= limit:
+    converged = limit is None or ratio > limit
+    if not converged:
         note += (f"; NOT rate-converged: for N = {N if N in unconverged else max(unconverged)} and T/t <= {limit:g} "
                  "the dynamic D* was measured up to 7.8e-3 above the quasi-static one at the default rate, and at "
                  "T/t = 1.33 still 5.4e-4 above it at rate_factor 0.005, so this is a lower bound: "
                  "use --protocol quasistatic (the model's protocol)")
-    return e, note
+    return e, note, converged
 
 
 @dataclass
@@ -109,6 +115,7 @@ class DstarResult:
     eps_b_thick: float = 0.0
     clean: bool = True  # contact at both ends of the bracket well after the thick beam buckled
     regime: str = ""
+    rate_converged: bool = True  # False where the error model measured the dynamic D* far off (err is a lower bound)
 
     @property
     def lam(self) -> float:
@@ -359,7 +366,7 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
         if pool:
             pool.shutdown()
     runs = [r for _, r in sorted(searcher.runs.items())]
-    perr, pnote = protocol_error(N, protocol, t, T)
+    perr, pnote, converged = _protocol_error(data_json("error_model.json", default={}), N, protocol, t, T)
     eb = theory.buckling_strain(T, N)
     ec = [searcher.runs[x].get("eps_contact") for x in (lo, hi)]
     clean = all(e is not None and e > CLEAN_MARGIN * eb for e in ec)
@@ -368,7 +375,7 @@ def find_dstar(t: float, T: float, N: int, tol: float = 1e-4, protocol: Optional
               f"not clean: contact at eps_c = {min(e or 0 for e in ec):.4g} <= {CLEAN_MARGIN} x eps_b(T) = "
               f"{CLEAN_MARGIN * eb:.4g}; the switch is set by contact before buckling (push- and rate-sensitive)")
     return DstarResult(
-        eps_b_thick=eb, clean=clean, regime=regime,
+        eps_b_thick=eb, clean=clean, regime=regime, rate_converged=converged,
         t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo) + perr,
         err_note=f"bracket half-width {0.5 * (hi - lo):.1e} + {pnote}" + ("" if clean else UNCLEAN_NOTE),
         lo_run=searcher.runs[lo], hi_run=searcher.runs[hi], runs=runs, rounds=searcher.rounds,

@@ -38,8 +38,6 @@ class QuasiStaticDriver:
             scene = scene.with_protocol(protocol="quasistatic")
         self.scene = scene
         self.num = numerics or resolve(scene)
-        if start is not None:
-            start = dict(start, vel=np.zeros_like(start["rel"]))
         self.paths = write_inputs(scene, folder, standalone=False, numerics=self.num, start=start)
         self.lmp = new_instance()
         self.lmp.file(str(self.paths["input"]))
@@ -169,31 +167,19 @@ def compute_approach(scene: Scene):
     across contact or a flip), so this path is the same equilibria, at the same strains,
     as the one every run at a finite D follows until it touches.
     """
-    from .approach import FAR, STOP_FACTOR, Approach, overlap_distance
+    from .approach import PathRecorder
 
-    far = scene.replace(D=FAR)
-    num = resolve(far)
-    per = scene.N + 3
-    x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
-    eps_l, dc_l, rel_l = [], [], []
-    stop_at = STOP_FACTOR * (scene.t + scene.T)
-    complete = True
+    rec = PathRecorder(scene)
+    num = rec.num
     start = time.perf_counter()
     de = _coarse_step(num)
     with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
-        drv = QuasiStaticDriver(far, Path(tmp), num)
+        drv = QuasiStaticDriver(rec.far, Path(tmp), num)
         try:
             drv.relax()
             while True:
                 x = drv.positions()
-                x[:, 0] -= x0
-                eps_l.append(drv.eps)
-                rel_l.append(x)
-                dc_l.append(overlap_distance(x, scene.N, scene.t, scene.T))
-                if drv.eps >= num.eps_max:
-                    break
-                if dc_l[-1] > stop_at:
-                    complete = False
+                if not rec.add(drv.eps, x, np.zeros_like(x)):
                     break
                 if time.perf_counter() - start > num.wall_limit:
                     raise BudgetExceededError(f"quasi-static approach run for {scene} exceeded its wall-time "
@@ -206,8 +192,7 @@ def compute_approach(scene: Scene):
             raise SimulationError(f"quasi-static approach run for {scene} failed: {str(exc).strip()}") from None
         finally:
             drv.close()
-    rel = np.asarray(rel_l)
-    return Approach(np.asarray(eps_l), np.asarray(dc_l), rel, np.zeros_like(rel), complete)
+    return rec.approach()
 
 
 def _drive(drv: QuasiStaticDriver, num: Numerics, start: float, progress):

@@ -43,19 +43,18 @@ def main():
     out.parent.mkdir(parents=True, exist_ok=True)
     jsonl = out.with_suffix(".jsonl")
     cache = out.with_suffix(".runs.jsonl")
-    done = set()
+    previous = []
     if jsonl.exists():
         for line in jsonl.read_text().splitlines():
             try:
-                r = json.loads(line)
-                done.add((r["N"], r["rate_factor"], r["t"], r["T"]))
-            except (ValueError, KeyError):
-                continue
+                previous.append(json.loads(line))
+            except ValueError:
+                continue  # a line cut short by a kill
+    done = {(r["N"], r["rate_factor"], r["t"], r["T"]) for r in previous}
     rows = [r for r in csv.DictReader(open(args.sweep)) if r["status"] == "ok"
-            and (not args.clean_only or r["clean"] in ("1", "True", "true"))
+            and (not args.clean_only or _clean(r))
             and (args.max_ratio is None or float(r["T"]) / float(r["t"]) <= args.max_ratio * (1 + 1e-9))
             and (args.min_ratio is None or float(r["T"]) / float(r["t"]) >= args.min_ratio * (1 - 1e-9))]
-    previous = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()] if jsonl.exists() else []
     if args.quasistatic:
         args.rate_factor = [0.0]
     for N in args.N:
@@ -77,7 +76,7 @@ def main():
                 shift = res.dstar - float(r["dstar"])
                 rec = dict(N=N, rate_factor=rf, t=t, T=T, dstar_sweep=float(r["dstar"]), err_sweep=float(r["err"]),
                            lo=res.lo, hi=res.hi, dstar=res.dstar, shift=shift, within=abs(shift) <= float(r["err"]),
-                           clean=r["clean"] in ("1", "True", "true"), runs=len(res.runs),
+                           clean=_clean(r), runs=len(res.runs),
                            wall_s=round(res.wall_s, 2), version=bc.__version__)
                 with open(jsonl, "a") as fh:
                     fh.write(json.dumps(rec) + "\n")
@@ -85,6 +84,11 @@ def main():
                       f"shift {shift:+.1e}, stated error {float(r['err']):.1e}){'' if rec['within'] else ' OUTSIDE'}",
                       flush=True)
     report(jsonl, out.with_suffix(".md"))
+
+
+def _clean(row: dict) -> bool:
+    """The sweep CSV's clean flag (written as 1/0 or True/False)."""
+    return row["clean"] in ("1", "True", "true")
 
 
 def report(jsonl: Path, md: Path):
