@@ -7,8 +7,10 @@ they are read from those folders directly.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -39,3 +41,28 @@ def data_json(name: str, default=None):
 def cache_dir() -> Path:
     """The run and approach cache: $BEADCHAIN_CACHE, else ~/.cache/beadchain."""
     return Path(os.environ.get("BEADCHAIN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "beadchain"))
+
+
+# the modules that decide what a run gives: the model's constants, the numerics, the input
+# writer, the engine drivers and the outcome rule (not the search, the CLI or the plots)
+ENGINE_MODULES = ("model.py", "theory.py", "scene.py", "numerics.py", "inputs.py", "runner.py", "quasistatic.py",
+                  "approach.py", "outcome.py", "result.py", "_lammps.py")
+
+
+@lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash of everything besides the scene that determines a run's result: the LAMMPS
+    templates, the engine's source (ENGINE_MODULES: model constants, numerics, the input
+    writer, the drivers and the outcome rule) and the LAMMPS version.  Cache keys carry it, so
+    a change in any of them misses the cache instead of silently reusing old runs."""
+    from ._lammps import lammps_version
+
+    h = hashlib.sha256()
+    templates = package_dir("beadchain.lammps_templates", "lammps_templates", "scene.in.j2")
+    code = Path(__file__).resolve().parent
+    files = sorted(templates.glob("*.j2")) + [code / name for name in ENGINE_MODULES]
+    for path in files:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    h.update(lammps_version().encode())
+    return h.hexdigest()[:20]

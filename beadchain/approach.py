@@ -16,6 +16,7 @@ the same way: the path is the sequence of equilibria at the coarse strain steps
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -27,8 +28,7 @@ from typing import Optional
 
 import numpy as np
 
-from . import __version__
-from ._resources import cache_dir
+from ._resources import cache_dir, code_fingerprint
 from .numerics import resolve
 from .scene import Scene
 
@@ -42,7 +42,7 @@ class Approach:
     dc: np.ndarray  # (K,) largest D at which the beams would overlap in that state
     rel: np.ndarray  # (K, 2(N+3), 2) positions relative to the beam's centre line
     vel: np.ndarray  # (K, 2(N+3), 2)
-    complete: bool  # ran to eps_max (False: stopped once dc passed STOP_FACTOR (t+T))
+    complete: bool  # ran to eps_max (False: stopped once dc passed its reach)
 
     def start_for(self, D: float):
         """The saved state to start a run at D from, or 'no-contact', or None (run from 0)."""
@@ -55,13 +55,20 @@ class Approach:
         return {"eps": float(self.eps[k]), "rel": self.rel[k], "vel": self.vel[k]}
 
 
-STOP_FACTOR = 2.5
+STOP_FACTOR = 1.8  # default reach of an approach run: beams this many (t + T) apart would touch
+EXTEND = 1.25  # a run at a D beyond an incomplete path's reach extends it to EXTEND x D
 
 
 def key(scene: Scene) -> str:
+    """What the approach depends on: the scene but D, and of the rates only the one before
+    contact (runs that differ only in the rate after contact share their approach)."""
     d = scene.to_dict()
     d.pop("D")
-    d["version"] = __version__  # a saved approach of another version is not reused
+    proto = d["protocol"]
+    for name in ("rate", "rate_factor", "approach_rate_factor"):
+        proto.pop(name)
+    proto["approach_rate"] = resolve(scene).approach_rate
+    d["code"] = code_fingerprint()  # a saved approach of other templates, code or LAMMPS is not reused
     return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -80,33 +87,64 @@ def overlap_distance(rel: np.ndarray, N: int, t: float, T: float) -> float:
 
 
 _memo: dict = {}
+NO_DISK = "BEADCHAIN_NO_DISK_CACHE"  # set (to 1) by disk_cache(False); inherited by worker processes
 
 
-def get_approach(scene: Scene, use_disk: bool = True) -> Approach:
+@contextlib.contextmanager
+def disk_cache(enabled: bool = True):
+    """Within this block, with enabled=False, approach paths are neither read from nor written
+    to the disk cache (``--no-cache``); the setting reaches the search's worker processes."""
+    old = os.environ.get(NO_DISK)
+    if not enabled:
+        os.environ[NO_DISK] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(NO_DISK, None)
+        else:
+            os.environ[NO_DISK] = old
+
+
+def _reaches(ap: Approach, need: Optional[float]) -> bool:
+    return ap.complete or need is None or bool(len(ap.dc)) and float(np.max(ap.dc)) >= need
+
+
+def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = None) -> Approach:
+    """The approach path of ``scene``'s beams, from memory, the disk cache or a run; one that
+    stopped short of distance ``need`` is run again further (to EXTEND x need)."""
     k = key(scene)
-    if k in _memo:
+    if k in _memo and _reaches(_memo[k], need):
         return _memo[k]
+    use_disk = use_disk and not os.environ.get(NO_DISK)
     path = cache_dir() / f"approach-{k}.npz"
     if use_disk and path.exists():
         try:
-            z = np.load(path)
-            ap = Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]))
-            _memo[k] = ap
-            return ap
-        except (OSError, ValueError, KeyError):
-            pass  # unreadable: compute again
+            with np.load(path) as z:
+                ap = Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]))
+            if _reaches(ap, need):
+                _memo[k] = ap
+                return ap
+        except Exception:  # unreadable (cut, junk, another format): computed again and replaced below
+            pass
     if scene.protocol.protocol == "quasistatic":
         from .quasistatic import compute_approach as compute
     else:
         compute = compute_approach
-    ap = compute(scene)
+    reach = STOP_FACTOR * (scene.t + scene.T)
+    if need is not None:
+        reach = max(reach, EXTEND * need)
+    ap = compute(scene, reach)
     _memo[k] = ap
     if use_disk:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-        os.close(fd)
-        np.savez(tmp, eps=ap.eps, dc=ap.dc, rel=ap.rel, vel=ap.vel, complete=ap.complete)
-        os.replace(tmp, path)  # atomic: a concurrent reader sees the old or the new file
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+            os.close(fd)
+            np.savez(tmp, eps=ap.eps, dc=ap.dc, rel=ap.rel, vel=ap.vel, complete=ap.complete)
+            os.replace(tmp, path)  # atomic: a concurrent reader sees the old or the new file
+        except OSError:
+            pass  # a cache that cannot be written only costs the next search this run again
     return ap
 
 
@@ -115,17 +153,17 @@ class PathRecorder:
 
     ``far`` and ``num`` are the scene and numerics to run; ``add`` saves a state (absolute
     positions in atom-ID order, velocities) and says whether the run should go on: not
-    past eps_max or the run's own budget (``last``), and not once beams D = STOP_FACTOR (t + T)
-    apart would already touch (the path is then incomplete).
+    past eps_max or the run's own budget (``last``), and not once beams ``reach`` apart would
+    already touch (the path is then incomplete).
     """
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, reach: Optional[float] = None):
         self.scene = scene
         self.far = scene.replace(D=FAR)
         self.num = resolve(self.far)
         per = scene.N + 3
         self._x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
-        self._stop_at = STOP_FACTOR * (scene.t + scene.T)
+        self._stop_at = reach if reach is not None else STOP_FACTOR * (scene.t + scene.T)
         self._eps, self._dc, self._rel, self._vel = [], [], [], []
         self.complete = True
 
@@ -136,7 +174,10 @@ class PathRecorder:
         self._rel.append(rel)
         self._vel.append(np.asarray(v, dtype=float))
         self._dc.append(overlap_distance(rel, self.scene.N, self.scene.t, self.scene.T))
-        if eps >= self.num.eps_max or last:
+        if eps >= self.num.eps_max:
+            return False
+        if last:  # the run's own budget ran out before eps_max: the path is not complete
+            self.complete = False
             return False
         if self._dc[-1] > self._stop_at:
             self.complete = False
@@ -148,12 +189,12 @@ class PathRecorder:
                         self.complete)
 
 
-def compute_approach(scene: Scene) -> Approach:
+def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
     from ._lammps import new_instance
     from .inputs import write_inputs
     from .errors import SimulationError
 
-    rec = PathRecorder(scene)
+    rec = PathRecorder(scene, reach)
     num = rec.num
     per = scene.N + 3
     n_checks = max(1, num.max_steps // num.check_every)
@@ -183,4 +224,4 @@ def compute_approach(scene: Scene) -> Approach:
 
 
 def start_for(scene: Scene, use_disk: bool = True) -> Optional[object]:
-    return get_approach(scene, use_disk=use_disk).start_for(scene.D)
+    return get_approach(scene, use_disk=use_disk, need=scene.D).start_for(scene.D)

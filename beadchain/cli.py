@@ -24,8 +24,8 @@ def _fmt(x) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
-def _fail(exc: Exception):
-    click.echo(f"Error: {exc}", err=True)
+def _fail(exc):
+    click.echo(f"Error: {' '.join(str(exc).split()) or type(exc).__name__}", err=True)
     sys.exit(2)
 
 
@@ -54,6 +54,7 @@ def scene_options(with_D: bool = True):
             click.option("--max-steps", type=int, default=None, help="Step budget per run. [default: what eps-max needs, +10%]"),
             click.option("--wall-limit", type=float, default=Protocol.wall_limit, show_default=True, help="Wall-time budget per run, in seconds."),
             click.option("--force-tol", type=float, default=Protocol.force_tol, show_default=True, help="Quasi-static only: stop a minimisation below this force 2-norm, in units of the push on one thin node."),
+            click.option("--imperfection", type=float, default=Protocol.imperfection, show_default=True, help="Antisymmetric (odd in y) lateral force on every free node for the whole run, in units of the force that bends a beam by its thickness, in [0, 0.01]; it seeds the antisymmetric modes a generic imperfection would (0: an exactly mirror-symmetric run)."),
         ]
         for o in reversed(opts):
             f = o(f)
@@ -68,6 +69,7 @@ def build_scene(kw: dict, D=None) -> Scene:
         damping_ratio=kw.pop("damping_ratio"), dt_factor=kw.pop("dt_factor"), eps_max=kw.pop("eps_max"),
         push=kw.pop("push"), check_strain=kw.pop("check_strain"), max_steps=kw.pop("max_steps"),
         wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"), force_tol=kw.pop("force_tol"),
+        imperfection=kw.pop("imperfection"),
     )
     return Scene(t=kw.pop("t"), T=kw.pop("T"), N=kw.pop("N"), D=kw.pop("D") if D is None else D,
                  Ec=kw.pop("Ec"), protocol=proto)
@@ -91,7 +93,36 @@ def _progress_printer(enabled: bool):
     return show
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+class _Main(click.Group):
+    """The command group: a failure the user can cause (bad values, unreadable or unwritable
+    files, a wrong database) is one line on stderr and exit code 2, never a traceback."""
+
+    def main(self, *args, standalone_mode: bool = True, **kw):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kw)
+        try:
+            code = super().main(*args, standalone_mode=False, **kw)
+        except click.UsageError as exc:  # a bad flag or value: one line, naming it
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            _fail(exc.format_message() + hint)
+        except click.ClickException as exc:
+            _fail(exc.format_message())
+        except click.Abort:
+            click.echo("Aborted.", err=True)
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
+
+    def invoke(self, ctx):
+        import sqlite3
+
+        try:
+            return super().invoke(ctx)
+        except (BeadchainError, OSError, sqlite3.Error, UnicodeError) as exc:
+            msg = str(exc).strip().splitlines()
+            _fail(" ".join(msg) if msg else type(exc).__name__)
+
+
+@click.group(cls=_Main, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, prog_name="beadchain")
 def main():
     """Pairs of compressed elastic beams as bead chains in LAMMPS.
@@ -158,50 +189,63 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 
 @main.command("dstar")
 @scene_options(with_D=False)
-@click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L.")
-@click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section).")
-@click.option("--guess", type=float, default=None, help="First D to try (it changes the number of runs, not the result). [default: this model's measured lambda_N x (t+T), data/lambda_measured.json; else (t+T)(1/2 + sqrt(xi_N/2))]")
-@click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). A small spread (5e-4) around a D* known from the dynamic protocol makes a quasi-static cross-check cost a few runs. [default: from the first guess's scatter]")
+@click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L; also the largest shift of D* a check may show before the settings are refined.")
+@click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section); at most the machine's cores.")
+@click.option("--guess", type=float, default=None, help="First D to try, in ((t+T)/2, 1) (it changes the number of runs, not the result). [default: this model's measured lambda_N x (t+T), data/lambda_measured.json; else (t+T)(1/2 + sqrt(xi_N/2))]")
+@click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). [default: from the first guess's scatter]")
+@click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10, refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
-@click.option("--no-cache", is_flag=True, help="Do not read or write the run cache.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, runs, wall_s, ...); progress stays on stderr.")
-def dstar_cmd(tol, workers, guess, spread, cache_path, no_cache, as_json, **kw):
-    """Find the critical distance D* for (t, T, N) by bracketing and multi-section.
+@click.option("--no-cache", is_flag=True, help="Neither read nor write any cache: finished runs and the shared approach phase are computed afresh and kept in memory only.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...); progress stays on stderr.")
+def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json, **kw):
+    """Find the critical distance D* for (t, T, N), verified on the case itself.
 
-    Starts near the Bellini-truss estimate, expands until the low end gives
-    'thick' and the high end 'thin', then shrinks the bracket by workers+1 per
-    round until it is narrower than --tol.  Cases without a clean thick->thin
-    switch are reported as errors, never turned into a number.
+    Brackets D* (the low end gives 'thick', the high end 'thin') and shrinks the bracket by
+    workers+1 per round until it is narrower than --tol.  Then both ends are run again with
+    the push / 10, the rate / 4 (quasi-static: the strain step / 4) and the antisymmetric
+    imperfection / 10: MODEL.md's D* is the limit of all three.  Where an end flips, the
+    shift is measured and, if it exceeds --tol, the settings are refined and the search goes
+    on.  The error is built from these checks.  A switch that keeps moving with the push is
+    reported as push-dependent; cases without a clean thick->thin switch are errors, never
+    turned into a number.
     """
+    from .approach import disk_cache
     from .dstar import default_cache_path, find_dstar
+    from .search import cap_workers
 
     try:
         scene = build_scene(kw, D=kw["t"] + kw["T"])
+        workers = cap_workers(workers, note=lambda m: click.echo(m, err=True))
         cache = None if no_cache else (cache_path or default_cache_path())
 
         def progress(info):
+            if info.get("phase"):
+                click.echo(f"level {info['level']}: {info['phase']} at [{_fmt(info['lo'])}, {_fmt(info['hi'])}]", err=True)
+                return
             click.echo(f"round {info['round']}: {info['runs']} runs, bracket [{_fmt(info['lo'])}, {_fmt(info['hi'])}]",
                        err=True)
 
-        res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
-                         workers=workers, guess=guess, cache=cache, progress=progress, spread=spread)
+        with disk_cache(not no_cache):
+            res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
+                             workers=workers, guess=guess, cache=cache, progress=progress, spread=spread, verify=verify)
     except BeadchainError as exc:
         _fail(exc)
     if as_json:
         click.echo(json.dumps(res.to_dict()))
         return
-    click.echo(f"D*        {res.dstar:.6g} +- {res.err:.2g}  (lambda = D*/(t+T) = {res.lam:.5g})")
+    click.echo(f"D*        {res.dstar:.6g} +- {res.err:.2g}  (lambda = D*/(t+T) = {res.lam:.5g})  [{res.status}]")
     click.echo(f"bracket   [{res.lo:.6g} {res.lo_run['outcome']}, {res.hi:.6g} {res.hi_run['outcome']}]")
     click.echo(f"eps_snap  {_fmt(res.lo_run.get('eps_snap'))} (low end), {_fmt(res.hi_run.get('eps_snap'))} (high end)")
-    click.echo(f"runs      {len(res.runs)} in {res.rounds} rounds, wall {res.wall_s:.1f} s")
+    click.echo(f"runs      {len(res.runs)} (checks included) in {res.rounds} rounds, wall {res.wall_s:.1f} s")
     click.echo(f"error     {res.err_note}")
+    for lv in res.levels:
+        p = lv["protocol"]
+        click.echo(f"settings  push {p['push']:.1e}, rate_factor {p['rate_factor']:g}, imperfection {p['imperfection']:.1e}"
+                   f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: [{lv['lo']:.6g}, {lv['hi']:.6g}]"
+                   + (f", flipped: {', '.join(lv['flipped'])}" if lv["flipped"] else ", every check held"))
     click.echo(f"regime    {res.regime}")
-    if not res.clean:
-        click.echo("warning   not clean: the +- above covers the numerics only, not the rate and push dependence "
-                   "of an unclean D* (see error)", err=True)
-    if not res.rate_converged:
-        click.echo("warning   not rate-converged: for this N and T/t the dynamic D* was measured far from the quasi-static one; "
-                   "the +- above is a lower bound (see error); --protocol quasistatic is the model's protocol", err=True)
+    if res.status != "converged":
+        click.echo(f"warning   {res.status}: the +- above is the measured spread, not a converged error (see error)", err=True)
 
 
 @main.command("sweep")
@@ -289,13 +333,13 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
     from .inspect import Trajectory
 
     try:
-        traj = Trajectory(path)
-    except FileNotFoundError as exc:
-        _fail(BeadchainError(f"{exc}; inspect needs the .json file that `beadchain run --dump` writes beside the dump"))
-    d = traj.derive()
-    shape = traj.snap_shape()
-    out = Path(out_dir) if out_dir else Path(path).with_name(Path(path).stem + "-figures")
-    figs = traj.figures(out, animation=not no_animation)
+        traj = Trajectory(path)  # checks the dump (complete frames) and its sidecar against each other
+        d = traj.derive()
+        shape = traj.snap_shape()
+        out = Path(out_dir) if out_dir else Path(path).with_name(Path(path).stem + "-figures")
+        figs = traj.figures(out, animation=not no_animation)
+    except BeadchainError as exc:
+        _fail(exc)
     if as_json:
         click.echo(json.dumps(dict(derived=d, snap_shape=shape, figures={k: str(v) for k, v in figs.items()})))
         return
@@ -357,8 +401,15 @@ def theory_cmd(N, t, T, xi_value, as_json):
     and the leading-order Bellini-truss pair: D* = (t+T)(1/2 + sqrt(xi/2)), eps* = xi (t+T)^2,
     both from the closed form and, independently, from the discriminant 4p^3 + 27q^2 of the
     pair's quartic energy (the pitchfork p = q = 0, solved numerically)."""
-    if N < 2:
-        _fail(BeadchainError(f"invalid N = {N!r}: must be an integer >= 2"))
+    from .errors import ParameterError
+    from .scene import N_MAX
+
+    if not 2 <= N <= N_MAX:
+        _fail(ParameterError("N", N, f"must be an integer in [2, {N_MAX}]"))
+    if xi_value is not None and not (0 < xi_value < 100):
+        _fail(ParameterError("xi", xi_value, "must be in (0, 100)"))
+    if (t is None) != (T is None):
+        _fail(ParameterError("t" if t is None else "T", None, "give both --t and --T, or neither"))
     x = theory.xi(N) if xi_value is None else xi_value
     out = {"N": N, "xi_N": theory.xi(N), "xi_used": x, "pi2_over_3": 3.289868133696453,
            "bellini_lambda": 0.5 + (x / 2) ** 0.5}

@@ -56,10 +56,32 @@ def template_dir() -> Path:
     return package_dir("beadchain.lammps_templates", "lammps_templates", "scene.in.j2")
 
 
+_UNSAFE_IN_PATH = ('"', "'", "\n", "\r", "\0")
+
+
+def lammps_quote(path) -> str:
+    """A file name as one quoted LAMMPS argument.
+
+    Inside quotes LAMMPS neither substitutes variables ($) nor starts comments (#), and a
+    space stays part of the name.  A name with a quote, a newline or a NUL could still end the
+    argument or the command, so it is refused: no path ever reaches the LAMMPS parser as free text.
+    """
+    text = str(path)
+    bad = [c for c in _UNSAFE_IN_PATH if c in text]
+    if bad:
+        from .errors import ParameterError
+
+        raise ParameterError("path", text, "must not contain quotes, newlines or NUL characters "
+                                           "(it is written into the LAMMPS input); set TMPDIR or the folder to a plain path")
+    return f'"{text}"'
+
+
 @lru_cache(maxsize=1)
 def _environment() -> jinja2.Environment:
     loader = jinja2.FileSystemLoader(str(template_dir()))
-    return jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+    env = jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+    env.filters["q"] = lammps_quote
+    return env
 
 
 @dataclass(frozen=True)
@@ -149,6 +171,28 @@ def energy_scale(scene: Scene) -> float:
     return 1e4 / (10.0 * scene.t**5)
 
 
+def after_contact(num: Numerics, series: str) -> list:
+    """LAMMPS commands run at first contact, besides removing the push: in dynamics, where the
+    rate after contact differs from the approach rate, the clamp pairs are re-driven at the new
+    rate and the strain variable continues from the contact strain; the samples are taken at
+    the new check interval.  The same list serves the Python driver and the standalone input."""
+    if num.protocol != "dynamic" or num.rate == num.approach_rate:
+        return []
+    r = num.rate
+    return [
+        "variable        eps_c equal ${eps}",
+        "variable        t_c equal $(time:%.17g)",
+        "unfix           drive_lo",
+        "unfix           drive_hi",
+        f"fix             drive_lo lo move linear 0.0 {0.5 * r:.17g} 0.0",
+        f"fix             drive_hi hi move linear 0.0 {-0.5 * r:.17g} 0.0",
+        f"variable        eps equal ${{eps_c}}+{r:.17g}*(time-${{t_c}})",
+        "unfix           record",
+        f'fix             record all print {num.check_every_after} "${{eps}} ${{dthin}} ${{dthick}} ${{contact}} ${{state}}" '
+        f"append {lammps_quote(series)} screen no",
+    ]
+
+
 def box(scene: Scene) -> dict:
     margin = 0.6
     return dict(xlo=-0.5 * scene.D - margin, xhi=0.5 * scene.D + margin, ylo=-0.5 - margin, yhi=0.5 + margin)
@@ -187,11 +231,14 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
             kn=S * 4.0 / 3.0 * scene.Ec,
         ),
         push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
+        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick),
         o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
         ke_max=num.ke_max,
         skin=0.5 * scene.t,
         table_points=TABLE_POINTS,
         check_every=num.check_every,
+        check_after=num.check_every_after,
+        after_contact=after_contact(num, files["series"]),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,

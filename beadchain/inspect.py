@@ -24,7 +24,37 @@ import numpy as np
 from . import theory
 from .outcome import state as state_codes
 from .result import STATE_CODES, snap_strain
+from .dumpfile import DumpError, check_sidecar, scan_dump
 from .scene import Scene
+
+
+def read_sidecar(path: Path) -> dict:
+    """The JSON file ``<dump>.json`` written beside a dump by ``beadchain run --dump``."""
+    side = Path(str(path) + ".json")
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DumpError(f"{side} not found; inspect needs the .json file that `beadchain run --dump` writes "
+                        "beside the dump") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DumpError(f"the sidecar {side} is not readable JSON ({type(exc).__name__})") from None
+    if not isinstance(meta, dict):
+        raise DumpError(f"the sidecar {side} is not a beadchain run description")
+    return meta
+
+
+def strain_of_steps(meta: dict, steps: np.ndarray) -> np.ndarray:
+    """Each frame's strain from its step: the sidecar's piecewise-linear ``strain`` map
+    [[s0, e0, k], ...] (eps = e0 + k (s - s0) from step s0 on), or eps0 + rate dt s."""
+    segments = meta.get("strain")
+    if not segments:
+        n = meta["numerics"]
+        return meta.get("eps0", 0.0) + n["rate"] * n["dt"] * steps
+    eps = np.empty_like(steps)
+    for s0, e0, k in segments:
+        at = steps >= s0
+        eps[at] = e0 + k * (steps[at] - s0)
+    return eps
 
 
 def box_lower_bounds(path: Path) -> list:
@@ -39,8 +69,12 @@ def box_lower_bounds(path: Path) -> list:
     return lows
 
 
-def load_positions(path):
-    """Positions (frames, atoms in ID order, 2), timesteps and atom IDs, via MDAnalysis."""
+def universe(path):
+    """The dump as an MDAnalysis Universe whose positions are LAMMPS's own.
+
+    MDAnalysis's LAMMPSDUMP reader shifts every frame by its box's lower bounds; a
+    transformation adds them back, frame by frame (read from the dump's BOX BOUNDS lines).
+    """
     import warnings
 
     import MDAnalysis as mda
@@ -49,13 +83,24 @@ def load_positions(path):
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Guessed all Masses")
         u = mda.Universe(str(path), format="LAMMPSDUMP", dt=1.0)
-    lows = box_lower_bounds(path)
+    lows = np.asarray(box_lower_bounds(path), dtype=float)
+
+    def unshift(ts):
+        ts.positions[:, 0] += lows[ts.frame, 0]
+        ts.positions[:, 1] += lows[ts.frame, 1]
+        return ts
+
+    u.trajectory.add_transformations(unshift)
+    return u
+
+
+def load_positions(path):
+    """Positions (frames, atoms in ID order, 2), timesteps and atom IDs, via MDAnalysis."""
+    u = universe(path)
     order = np.argsort(u.atoms.ids)
     frames, steps = [], []
-    for i, ts in enumerate(u.trajectory):
-        xy = u.atoms.positions[order, :2].astype(float)
-        xy += np.asarray(lows[i])  # undo the reader's shift by the box's lower bounds
-        frames.append(xy)
+    for ts in u.trajectory:
+        frames.append(u.atoms.positions[order, :2].astype(float))
         steps.append(ts.data.get("step", ts.frame))
     return np.asarray(frames), np.asarray(steps), u.atoms.ids[order]
 
@@ -70,14 +115,28 @@ class Trajectory:
 
     def __init__(self, path, meta: Optional[dict] = None):
         self.path = Path(path)
-        meta = meta or json.loads(Path(str(path) + ".json").read_text())
-        self.scene = Scene.from_dict(meta["scene"])
-        self.numerics = meta["numerics"]
+        info = scan_dump(self.path)  # a complete dump, or DumpError before anything is read
+        if meta is None:
+            meta = read_sidecar(self.path)
+        try:
+            self.scene = Scene.from_dict(meta["scene"])
+            self.numerics = meta["numerics"]
+            for key in ("rate", "dt", "eb_thin", "eb_thick", "floor_thin", "floor_thick"):
+                float(self.numerics[key])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DumpError(f"the sidecar of {self.path} is not a beadchain run description ({exc})") from None
+        check_sidecar(self.path, meta, info)
         self.positions, steps, _ = load_positions(self.path)
-        n = self.numerics
-        self.eps = meta.get("eps0", 0.0) + n["rate"] * n["dt"] * np.asarray(steps, dtype=float)
+        self.eps = strain_of_steps(meta, np.asarray(steps, dtype=float))
 
     # -------------------------------------------------------------- geometry
+    @property
+    def universe(self):
+        """The trajectory as an MDAnalysis Universe, positions as LAMMPS wrote them (the reader's
+        shift by the box's lower bounds is undone).  Atom IDs 1..N+3 are the thin beam's beads
+        j = -1..N+1, then the thick beam's; ``mol`` 1 is thin, 2 thick."""
+        return universe(self.path)
+
     @property
     def per(self) -> int:
         return self.scene.N + 3

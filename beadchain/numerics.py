@@ -12,12 +12,14 @@ import math
 from dataclasses import asdict, dataclass
 
 from . import theory
+from .errors import ParameterError
 from .scene import Scene
 
 
 @dataclass(frozen=True)
 class Numerics:
-    rate: float
+    rate: float  # after first contact
+    approach_rate: float  # before it
     gamma: float
     dt: float
     dt_factor: float
@@ -26,7 +28,8 @@ class Numerics:
     omega1_thin: float
     eps_max: float
     check_strain: float
-    check_every: int
+    check_every: int  # steps between checks before contact (at approach_rate)
+    check_every_after: int  # after contact (at rate)
     max_steps: int
     wall_limit: float
     ke_max: float
@@ -36,6 +39,8 @@ class Numerics:
     floor_thick: float
     push_thin: float  # per free node
     push_thick: float
+    imp_thin: float  # antisymmetric force per free node at y = +-1/2: imperfection * F_1(tau)
+    imp_thick: float
     protocol: str
     est_steps: int  # steps to the expected snap strain 1.2 xi_N (t+T)^2 (or eps_max)
     est_seconds: float  # from the measured cost per step on one core (see COST_PER_STEP)
@@ -49,6 +54,7 @@ class Numerics:
 
 
 MIN_CHECK_STEPS = 100
+MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters overflow its inputs
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
 COST_PER_STEP = (0.8e-6, 0.075e-6)
@@ -74,6 +80,7 @@ def resolve(scene: Scene) -> Numerics:
     eb_thick = theory.buckling_strain(T, N)
 
     rate = p.rate if p.rate is not None else p.rate_factor * rate_unit(t, N)
+    approach_rate = rate if p.approach_rate_factor is None else p.approach_rate_factor * rate_unit(t, N)
     gamma = p.gamma if p.gamma is not None else 2.0 * p.damping_ratio * omega1
 
     omegas = {
@@ -94,18 +101,28 @@ def resolve(scene: Scene) -> Numerics:
     check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
     # a check evaluates the contact count and the outcome variables (about 10 us): at least
     # MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
-    check_every = max(1, int(round(check_strain / (rate * dt))))
-    if p.check_strain is None:
-        check_every = max(MIN_CHECK_STEPS, check_every)
-    needed = int(math.ceil(eps_max / (rate * dt)))
+    def checks(r):
+        every = max(1, int(round(check_strain / (r * dt))))
+        return max(MIN_CHECK_STEPS, every) if p.check_strain is None else every
+
+    check_every, check_every_after = checks(approach_rate), checks(rate)
+    steps_needed = eps_max / (min(rate, approach_rate) * dt)
+    if not steps_needed <= MAX_RUN_STEPS:
+        name, value = ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
+        raise ParameterError(name, value, f"too slow: reaching eps_max = {eps_max:.3g} would take {steps_needed:.3g} "
+                                          f"MD steps of dt = {dt:.3g} (at most {MAX_RUN_STEPS:.0e}); raise it")
+    needed = int(math.ceil(steps_needed))
     max_steps = p.max_steps if p.max_steps is not None else int(needed * 1.1) + check_every
     # kinetic energy can never exceed the work done by the drivers, which is below
     # the energy of both beams compressed straight to eps_max: (t + T) eps_max^2 / 2
     ke_max = 10.0 * 0.5 * (t + T) * eps_max**2
-    est_steps = int(min(eps_max, 1.2 * theory.xi(N) * (t + T) ** 2) / (rate * dt))
+    eps_est = min(eps_max, 1.2 * theory.xi(N) * (t + T) ** 2)
+    eps_c_est = min(eps_est, theory.buckling_strain(T, N))
+    est_steps = int((eps_c_est / approach_rate + (eps_est - eps_c_est) / rate) / dt)
 
     return Numerics(
         rate=rate,
+        approach_rate=approach_rate,
         gamma=gamma,
         dt=dt,
         dt_factor=p.dt_factor,
@@ -115,6 +132,7 @@ def resolve(scene: Scene) -> Numerics:
         eps_max=eps_max,
         check_strain=check_strain,
         check_every=check_every,
+        check_every_after=check_every_after,
         max_steps=max_steps,
         wall_limit=p.wall_limit,
         ke_max=ke_max,
@@ -124,6 +142,8 @@ def resolve(scene: Scene) -> Numerics:
         floor_thick=0.1 * eb_thick,
         push_thin=theory.push_per_node(t, N, p.push * t),
         push_thick=theory.push_per_node(T, N, p.push * T),
+        imp_thin=theory.push_per_node(t, N, p.imperfection * t),
+        imp_thick=theory.push_per_node(T, N, p.imperfection * T),
         protocol=p.protocol,
         est_steps=est_steps,
         est_seconds=est_steps * (COST_PER_STEP[0] + COST_PER_STEP[1] * 2 * (N + 3)),

@@ -160,7 +160,7 @@ def _coarse_step(num: Numerics) -> float:
     return 16.0 * num.check_strain
 
 
-def compute_approach(scene: Scene):
+def compute_approach(scene: Scene, reach: Optional[float] = None):
     """The quasi-static path of both beams far apart, saved after every coarse step.
 
     Before contact the quasi-static run takes only coarse steps (it halves a step only
@@ -169,7 +169,7 @@ def compute_approach(scene: Scene):
     """
     from .approach import PathRecorder
 
-    rec = PathRecorder(scene)
+    rec = PathRecorder(scene, reach)
     num = rec.num
     start = time.perf_counter()
     de = _coarse_step(num)

@@ -10,6 +10,7 @@ name the likely cause.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -19,7 +20,7 @@ import numpy as np
 
 from ._lammps import new_instance
 from .errors import BudgetExceededError, SimulationError
-from .inputs import write_inputs
+from .inputs import after_contact, write_inputs
 from .numerics import Numerics, resolve
 from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
 from .scene import Scene
@@ -27,8 +28,8 @@ from .scene import Scene
 ProgressFn = Callable[[dict], None]
 
 _HINTS = (
-    ("Bond atoms missing", "a bond stretched past the neighbour cut-off: the timestep is too large for the stiffest mode or the contact stiffness Ec is too high for it; lower --dt-factor"),
-    ("Angle atoms missing", "an angle's atoms flew apart: the timestep is too large; lower --dt-factor"),
+    ("Bond atoms", "a bond stretched past the neighbour cut-off: the timestep is too large for the stiffest mode or the contact stiffness Ec is too high for it; lower --dt-factor"),
+    ("Angle atoms", "an angle's atoms flew apart: the timestep is too large; lower --dt-factor"),
     ("Lost atoms", "beads left the box: the run blew up (timestep too large for the contact stiffness Ec, or far too fast a strain rate); lower --dt-factor or --rate"),
     ("Out of range atoms", "beads left the box: the run blew up; lower --dt-factor"),
     ("Fix halt condition", "kinetic energy ran away or a deflection became NaN: numerical blow-up; lower --dt-factor (the contact stiffness Ec sets the limit on stiff contacts)"),
@@ -44,6 +45,44 @@ def _explain(exc: Exception, scene: Scene, num: Numerics) -> SimulationError:
         f"LAMMPS failed for {scene.t=}, {scene.T=}, N={scene.N}, D={scene.D}, Ec={scene.Ec} "
         f"(dt = {num.dt:.4g}, limited by {num.dt_limit}): {msg} -- likely cause: {hint}"
     )
+
+
+DUMP_NAME = "traj.lammpstrj"
+
+
+def check_output_path(path, name: str) -> Path:
+    """A file the user wants written: its folder must exist and be writable, checked before any run."""
+    from .errors import ParameterError
+
+    target = Path(path).expanduser().absolute()
+    if target.is_dir():
+        raise ParameterError(name, str(path), "is a folder; give a file name")
+    if not target.parent.is_dir():
+        raise ParameterError(name, str(path), f"its folder {target.parent} does not exist")
+    if not os.access(target.parent, os.W_OK):
+        raise ParameterError(name, str(path), f"its folder {target.parent} is not writable")
+    return target
+
+
+def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, every: int, segments: list):
+    """Move a finished trajectory to ``target`` and write its sidecar ``target.json``: the scene,
+    the numerics, and what the dump must hold (atoms, frames, last step), which
+    :class:`beadchain.inspect.Trajectory` checks before it trusts either file."""
+    import json
+    import shutil
+
+    from .dumpfile import scan_dump
+
+    info = scan_dump(written)
+    meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=segments[0][1], every=every, strain=segments,
+                columns="id mol type x y z diameter", n_atoms=info["n_atoms"], n_frames=info["n_frames"],
+                last_step=info["last_step"], box=info["box"],
+                note="strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last entry of "
+                     "`strain` with s0 <= s (the rate changes at first contact where the approach rate differs)")
+    tmp_meta = written.with_name(written.name + ".json")
+    tmp_meta.write_text(json.dumps(meta, indent=1))
+    shutil.move(str(written), str(target))
+    shutil.move(str(tmp_meta), str(target) + ".json")
 
 
 def read_series(path: Path) -> np.ndarray:
@@ -87,9 +126,13 @@ class LammpsRunner:
         num = resolve(scene)
         start = time.perf_counter()
         begin = None
+        target = None
         if dump is not None:
-            dump = dict(dump)
-            dump["path"] = str(Path(dump["path"]).resolve())
+            # LAMMPS writes the trajectory under a fixed name inside the run folder; it is moved to
+            # the user's path only after the run succeeded (with its sidecar), so a user's path
+            # never passes through the LAMMPS parser and a failed run leaves no stale pair behind
+            target = check_output_path(dump["path"], "dump")
+            dump = dict(dump, path=str(folder / DUMP_NAME))
             dump.setdefault("every", num.check_every)
         elif self.reuse_approach:
             from .approach import start_for
@@ -114,12 +157,14 @@ class LammpsRunner:
                 pass
         wall = time.perf_counter() - start
         series = read_series(paths["series"])
-        if dump is not None:
-            import json
-
-            meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=0.0, every=dump["every"],
-                        columns="id mol type x y z", note="one frame every `every` steps; eps = eps0 + rate*dt*step")
-            Path(dump["path"] + ".json").write_text(json.dumps(meta, indent=1))
+        if series.size and not np.all(np.isfinite(series)):
+            raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
+        if target is not None:
+            eps0 = 0.0 if begin is None else float(begin["eps"])
+            segments = [[0, eps0, num.approach_rate * num.dt]]
+            if self.contact_step is not None and num.rate != num.approach_rate:
+                segments.append([self.contact_step, eps_c, num.rate * num.dt])
+            publish_dump(Path(dump["path"]), target, scene, num, dump["every"], segments)
         if series.size and not np.all(np.isfinite(series)):
             raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
         check_contact_regime(scene, eps_c, num.eb_thin)
@@ -143,6 +188,7 @@ class LammpsRunner:
         lmp.file(str(paths["input"]))
         chunk = max(num.check_every, int(math.ceil(num.max_steps / self.chunks)))
         step, phase, eps_c = 0, "approach", None
+        self.contact_step = None
         while True:
             target = min(step + chunk, num.max_steps)
             # "pre no" would skip the setup between chunks; measured here, that corrupts the run
@@ -151,17 +197,23 @@ class LammpsRunner:
             eps = lmp.extract_variable("eps")
             if phase == "approach" and lmp.extract_variable("contact") > 0:
                 eps_c = float(eps)
-                for cmd in ("unfix push_thin", "unfix push_thick", "unfix touch",
-                            f"fix snap all halt {num.check_every} v_state > 0 error continue message no"):
+                for cmd in ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(num, str(paths["series"])) \
+                        + [f"fix snap all halt {num.check_every_after} v_state > 0 error continue message no"]:
                     lmp.command(cmd)
                 phase = "contact"
+                self.contact_step = step
             state = int(round(lmp.extract_variable("state")))
             if phase == "contact" and state in STATE_CODES:
                 outcome = STATE_CODES[state]
                 break
-            if step >= num.max_steps or eps >= num.eps_max:
+            if eps >= num.eps_max:
                 outcome = "no-contact" if phase == "approach" else "unresolved"
                 break
+            if step >= num.max_steps:
+                raise BudgetExceededError(
+                    f"run used its step budget of {num.max_steps} steps (--max-steps) at eps = {eps:.5g}, before "
+                    f"eps_max = {num.eps_max:.5g} and before the outcome was decided; raise --max-steps"
+                )
             wall = time.perf_counter() - start
             if wall > num.wall_limit:
                 raise BudgetExceededError(
@@ -173,11 +225,12 @@ class LammpsRunner:
         return outcome, eps_c, step
 
 
-def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray):
+def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray, imperfection: bool = False):
     """Forces LAMMPS computes for the scene's input with the beads placed at r_thin, r_thick.
 
-    Both arrays have shape (N+3, 2) and list beads j = -1..N+1.  The push is
-    removed first, so the forces are those of MODEL.md's energy alone.
+    Both arrays have shape (N+3, 2) and list beads j = -1..N+1.  The push and the
+    imperfection are removed first, so the forces are those of MODEL.md's energy alone
+    (``imperfection=True`` keeps the imperfection's force).
     Returns (f_thin, f_thick, n_contact) with n_contact the number of thin
     beads that LAMMPS counts in contact.
     """
@@ -188,8 +241,9 @@ def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray):
         lmp = new_instance()
         try:
             lmp.file(str(paths["input"]))
-            lmp.command("unfix push_thin")
-            lmp.command("unfix push_thick")
+            imp = ("imperfect_thin", "imperfect_thick") if num.imp_thin and not imperfection else ()
+            for fix in ("push_thin", "push_thick") + imp:
+                lmp.command(f"unfix {fix}")
             ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
             x = lmp.numpy.extract_atom("x")
             target = np.vstack([r_thin, r_thick])

@@ -19,6 +19,13 @@ from typing import Optional
 from .errors import ParameterError
 
 PROTOCOLS = ("dynamic", "quasistatic")
+T_MIN = 1e-4  # thinnest beam (slenderness 1e4); below it runs cost beyond any budget
+N_MAX = 2000
+EC_RANGE = (1.0, 1e9)  # contact modulus: softer than E is no contact; above 1e9 the timestep vanishes
+PUSH_MAX = 0.1  # the push deflection, in units of the beam's thickness
+RATE_FACTOR_RANGE = (1e-5, 10.0)
+DEFAULT_PUSH = 3e-4
+DEFAULT_IMPERFECTION = 1e-4
 
 
 def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
@@ -42,6 +49,10 @@ class Protocol:
               strain advances by ``rate_factor`` times the thin beam's buckling
               strain per radian of the thin beam's slowest bending oscillation.
     rate_factor  see ``rate`` (used only when rate is None).
+    approach_rate_factor  the rate before first contact, in rate_factor units (default: the
+              rate after it).  Before contact the beams do not interact and the path is
+              shared by every D; the snap happens after contact, so that is where a slower
+              rate matters: a rate check can keep the approach and slow only what follows.
     gamma     viscous damping rate gamma (force -gamma*m*v on free nodes), in
               units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
               of the thin beam.
@@ -61,24 +72,38 @@ class Protocol:
     protocol  'dynamic' (damped molecular dynamics) or 'quasistatic'.
     force_tol quasi-static only: a minimisation stops when the force 2-norm over the free
               nodes is below force_tol times the push force on one thin node.
+    imperfection  an antisymmetric (odd in y) lateral force on every free node, present for the
+              whole run: f_x = imperfection * F_1 * 2 y, with F_1 the uniform force per node
+              that alone bends the unstrained beam by its own thickness.  The model is
+              mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
+              imperfection would, so that no run rides a symmetric branch past the point
+              where it loses stability.  0 gives an exactly symmetric run.
     """
 
     rate: Optional[float] = None
     rate_factor: float = 0.08
+    approach_rate_factor: Optional[float] = None
     gamma: Optional[float] = None
     damping_ratio: float = 0.5
     dt_factor: float = 0.25
     eps_max: Optional[float] = None
-    push: float = 0.003
+    push: float = DEFAULT_PUSH
     check_strain: Optional[float] = None
     max_steps: Optional[int] = None
     wall_limit: float = 3600.0
     protocol: str = "dynamic"
     force_tol: float = 1e-7
+    imperfection: float = DEFAULT_IMPERFECTION
 
     def __post_init__(self):
         _finite("rate", self.rate, allow_none=True)
         _finite("rate_factor", self.rate_factor)
+        if not RATE_FACTOR_RANGE[0] <= self.rate_factor <= RATE_FACTOR_RANGE[1]:
+            raise ParameterError("rate_factor", self.rate_factor, f"must be in [{RATE_FACTOR_RANGE[0]:g}, {RATE_FACTOR_RANGE[1]:g}]")
+        _finite("approach_rate_factor", self.approach_rate_factor, allow_none=True)
+        if self.approach_rate_factor is not None and not RATE_FACTOR_RANGE[0] <= self.approach_rate_factor <= RATE_FACTOR_RANGE[1]:
+            raise ParameterError("approach_rate_factor", self.approach_rate_factor,
+                                 f"must be in [{RATE_FACTOR_RANGE[0]:g}, {RATE_FACTOR_RANGE[1]:g}]")
         _finite("gamma", self.gamma, positive=False, allow_none=True)
         if self.gamma is not None and self.gamma < 0:
             raise ParameterError("gamma", self.gamma, "must be >= 0")
@@ -92,12 +117,20 @@ class Protocol:
         if self.eps_max is not None and not self.eps_max < 0.9:
             raise ParameterError("eps_max", self.eps_max, "must be in (0, 0.9)")
         _finite("push", self.push)
+        if not self.push <= PUSH_MAX:
+            raise ParameterError("push", self.push, f"must be in (0, {PUSH_MAX:g}] (the deflection it gives, in beam thicknesses)")
         _finite("check_strain", self.check_strain, allow_none=True)
         if self.max_steps is not None:
-            if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
-                raise ParameterError("max_steps", self.max_steps, "must be an integer >= 1")
+            if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or not 1 <= self.max_steps <= 10**10:
+                raise ParameterError("max_steps", self.max_steps, "must be an integer in [1, 1e10]")
         _finite("wall_limit", self.wall_limit)
+        if self.check_strain is not None and not self.check_strain < 0.1:
+            raise ParameterError("check_strain", self.check_strain, "must be in (0, 0.1)")
         _finite("force_tol", self.force_tol)
+        _finite("imperfection", self.imperfection, positive=False)
+        if not 0 <= self.imperfection <= 0.01:
+            raise ParameterError("imperfection", self.imperfection,
+                                 "must be in [0, 0.01] (antisymmetric force in units of the force that bends a beam by its thickness)")
         if self.protocol not in PROTOCOLS:
             raise ParameterError("protocol", self.protocol, f"must be one of {', '.join(PROTOCOLS)}")
 
@@ -127,6 +160,8 @@ class Scene:
     def __post_init__(self):
         _finite("t", self.t)
         _finite("T", self.T)
+        if not self.t >= T_MIN:
+            raise ParameterError("t", self.t, f"must be >= {T_MIN:g} (thickness in units of the beam length)")
         if not self.t < self.T:
             raise ParameterError("t", self.t, f"must be smaller than T = {self.T!r} (0 < t < T)")
         if not self.T < 0.5:
@@ -138,8 +173,8 @@ class Scene:
                 raise ParameterError("N", self.N, "must be an integer >= 2")
         if self.N < 2:
             raise ParameterError("N", self.N, "must be an integer >= 2")
-        if self.N > 2000:
-            raise ParameterError("N", self.N, "must be <= 2000")
+        if self.N > N_MAX:
+            raise ParameterError("N", self.N, f"must be <= {N_MAX}")
         _finite("D", self.D)
         contact = 0.5 * (self.t + self.T)
         if not self.D > contact:
@@ -147,6 +182,8 @@ class Scene:
                 "D", self.D, f"must be > (t + T)/2 = {contact:.6g}, otherwise the beams overlap at the start"
             )
         _finite("Ec", self.Ec)
+        if not EC_RANGE[0] <= self.Ec <= EC_RANGE[1]:
+            raise ParameterError("Ec", self.Ec, f"must be in [{EC_RANGE[0]:g}, {EC_RANGE[1]:g}] (contact modulus in units of E)")
         if not isinstance(self.protocol, Protocol):
             raise ParameterError("protocol", self.protocol, "must be a beadchain.Protocol")
 

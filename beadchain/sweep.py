@@ -50,8 +50,53 @@ COLUMNS = ["task_key", "t_thin", "t_thick", "N", "Ec", "tol", "protocol", "statu
            "lammps_version", "finished_at"]
 
 
+def _sqlite_error(path, exc) -> BeadchainError:
+    return ParameterError("db", str(path), f"is not a usable SQLite database ({exc})")
+
+
+def check_database(path) -> None:
+    """Refuse, before any work, a --db that is not a beadchain results database.
+
+    A missing file is fine (it is created); an existing one must be SQLite, and either empty
+    or holding a ``results`` table with exactly this schema's columns.  Nothing is written.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        raise ParameterError("db", str(path), "is a folder; give a database file")
+    if not path.exists():
+        if not path.parent.exists() or not os.access(path.parent if str(path.parent) else ".", os.W_OK):
+            raise ParameterError("db", str(path), "cannot be created: its folder does not exist or is not writable")
+        return
+    if path.stat().st_size == 0:
+        return
+    with open(path, "rb") as fh:
+        if fh.read(16) != b"SQLite format 3\x00":
+            raise ParameterError("db", str(path), "is not an SQLite database")
+    try:
+        conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        try:
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if tables and "results" not in tables:
+                raise ParameterError("db", str(path), f"holds other tables ({', '.join(sorted(tables))}), not beadchain results")
+            if "results" in tables:
+                cols = [r[1] for r in conn.execute("PRAGMA table_info(results)")]
+                if sorted(cols) != sorted(COLUMNS):
+                    raise ParameterError("db", str(path), "has a results table of another schema (columns "
+                                         f"{', '.join(cols[:6])}{', ...' if len(cols) > 6 else ''})")
+        finally:
+            conn.close()
+    except sqlite3.Error as exc:
+        raise _sqlite_error(path, exc) from None
+
+
 def connect(path, timeout: float = 120.0) -> sqlite3.Connection:
-    conn = sqlite3.connect(str(path), timeout=timeout, isolation_level=None)
+    check_database(path)
+    try:
+        conn = sqlite3.connect(str(path), timeout=timeout, isolation_level=None)
+    except sqlite3.Error as exc:
+        raise _sqlite_error(path, exc) from None
     conn.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
     # switching a new file to WAL does not wait on SQLite's busy handler: when two processes
     # open a new database at once, one gets "database is locked" at once (measured: 1 in 80
@@ -66,9 +111,12 @@ def connect(path, timeout: float = 120.0) -> sqlite3.Connection:
         except sqlite3.OperationalError as exc:
             if "locked" not in str(exc) and "busy" not in str(exc) or time.monotonic() > deadline:
                 conn.close()
-                raise
+                raise _sqlite_error(path, exc) from None
             time.sleep(delay)
             delay = min(2 * delay, 0.5)
+        except sqlite3.Error as exc:
+            conn.close()
+            raise _sqlite_error(path, exc) from None
     conn.execute("PRAGMA synchronous=FULL")
     return conn
 
@@ -139,11 +187,26 @@ def parse_grid(spec: str, max_sum: Optional[float] = None) -> List[tuple]:
 
 
 def read_pairs(path) -> List[tuple]:
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    """(t, T) pairs from a CSV file with columns t and T; a duplicate pair is kept once."""
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except UnicodeDecodeError:
+        raise ParameterError("pairs", str(path), "is not a UTF-8 text CSV file") from None
+    except (OSError, csv.Error) as exc:
+        raise ParameterError("pairs", str(path), f"cannot be read as CSV ({exc})") from None
     if not rows or not {"t", "T"} <= set(rows[0]):
-        raise ParameterError("pairs", str(path), "must be a CSV file with columns t and T")
-    return [(float(r["t"]), float(r["T"])) for r in rows]
+        raise ParameterError("pairs", str(path), "must be a CSV file with columns t and T and at least one row")
+    pairs = []
+    for line, r in enumerate(rows, start=2):
+        try:
+            pair = (float(r["t"]), float(r["T"]))
+        except (TypeError, ValueError):
+            raise ParameterError("pairs", str(path), f"line {line}: t and T must be numbers, got {r.get('t')!r}, "
+                                 f"{r.get('T')!r}") from None
+        if pair not in pairs:
+            pairs.append(pair)
+    return pairs
 
 
 def run_task(task: dict) -> dict:
@@ -161,6 +224,8 @@ def run_task(task: dict) -> dict:
     try:
         res = find_dstar(task["t"], task["T"], task["N"], tol=task["tol"], protocol=protocol, Ec=task["Ec"],
                          workers=1, cache=task.get("cache"))
+        if res.status != "converged":
+            raise BeadchainError(f"D* {res.dstar:.6g} +- {res.err:.2g} is {res.status}: {res.err_note}")
         row.update(status="ok", dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
                    outcome_lo=res.lo_run["outcome"], outcome_hi=res.hi_run["outcome"],
                    eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"),
@@ -174,10 +239,13 @@ def run_task(task: dict) -> dict:
 
 def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: Protocol, Ec: float,
                cache: Optional[str]) -> List[dict]:
+    from .search import check_tol
+
     tasks = []
     for N in Ns:
         for t, T in pairs:
             Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=protocol)  # validate before anything runs
+            check_tol(tol, 0.5 * (t + T))
             tasks.append(dict(key=task_key(t, T, N, Ec, tol, protocol), t=t, T=T, N=N, Ec=Ec, tol=tol,
                               protocol=asdict(protocol), cache=cache))
     return tasks
@@ -186,6 +254,8 @@ def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: 
 def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: Optional[str] = None,
               progress: bool = True) -> dict:
     """Run the unfinished tasks on dask, writing each finished one to the database."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ParameterError("workers", workers, "must be an integer >= 1 (default: one per core)")
     conn = connect(db)
     done = finished_keys(conn)
     todo = [t for t in tasks if t["key"] not in done]
@@ -197,9 +267,19 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
 
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout="10s")
+        except Exception as exc:  # dask raises OSError, TimeoutError or ValueError for a bad address
+            conn.close()
+            raise ParameterError("scheduler", scheduler, f"no dask scheduler reachable there ({type(exc).__name__}: "
+                                 f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
     else:
-        n = workers or os.cpu_count() or 1
+        cores = os.cpu_count() or 1
+        n = min(workers or cores, cores)
+        if workers and workers > cores:
+            import sys
+
+            print(f"note: --workers {workers} is more than this machine's {cores} cores; using {cores}", file=sys.stderr)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                env={"OMP_NUM_THREADS": "1"})
         client = Client(cluster)
@@ -263,6 +343,10 @@ def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
         if len(sel) >= 2:
             out[N] = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel])
             out[N]["excluded_unclean"] = len(below) - len(sel)
+    if not out:
+        counts = ", ".join(f"N = {N}: {sum(1 for r in rows if r['N'] == N and r['t'] + r['T'] < max_sum)}"
+                           for N in sorted({r["N"] for r in rows}))
+        raise BeadchainError(f"no N has the 2 or more D* below t + T = {max_sum} that a lambda fit needs ({counts})")
     return out
 
 

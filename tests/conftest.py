@@ -2,6 +2,18 @@ import numpy as np
 import pytest
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _no_home_cache(tmp_path_factory):
+    """No test reads or writes the user's cache: runs and approach paths go to a session folder
+    (a test that wants its own sets BEADCHAIN_CACHE itself)."""
+    import os
+
+    mp = pytest.MonkeyPatch()
+    mp.setenv("BEADCHAIN_CACHE", str(tmp_path_factory.mktemp("beadchain-cache")))
+    mp.setenv("HOME", str(tmp_path_factory.mktemp("home")))
+    yield
+    mp.undo()
+
 
 @pytest.fixture(scope="session")
 def example_pair():

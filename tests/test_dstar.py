@@ -94,40 +94,18 @@ def test_real_n2_search(tmp_path):
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"
     assert res.hi - res.lo <= 2e-3
     assert 0.10 < res.dstar < 0.14  # the outcomes bound it
+    # verified: both ends checked with push / 10, rate / 4 and imperfection / 10
+    assert res.status == "converged"
+    assert {c["setting"] for c in res.checks} == {"push", "rate", "imperfection"}
+    assert all(set(c) >= {"setting", "value", "D", "outcome"} for c in res.checks)
+    assert res.err >= res.hi - res.lo
     # a repeated search reruns nothing: every run comes from the cache
     again = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
-    assert again.dstar == res.dstar
+    assert again.dstar == res.dstar and again.checks == res.checks
     assert again.wall_s < 0.2 * res.wall_s
 
 
-def test_error_model_from_the_study():
-    from beadchain.dstar import protocol_error
-
-    e2, _ = protocol_error(2, bc.Protocol(), 0.026, 0.072)
-    e4, note = protocol_error(4, bc.Protocol(), 0.026, 0.072)
-    e4_slow, _ = protocol_error(4, bc.Protocol(rate_factor=0.02), 0.026, 0.072)
-    assert 0 < e2 < 5e-5 and 0 < e4 < 1e-4 and "measured" in note
-    assert e4_slow == pytest.approx(e4 / 4)
-    # near-equal beams are measured to be far more rate-sensitive (sweep_rate_check)
-    e4_close, _ = protocol_error(4, bc.Protocol(), 0.03, 0.04)
-    assert e4_close > 4 * e4
-    e62, note62 = protocol_error(62, bc.Protocol(), 0.026, 0.072)
-    e62_close, note62_close = protocol_error(62, bc.Protocol(), 0.03, 0.04)
-    assert "NOT rate-converged" not in note62 and "NOT rate-converged" in note62_close and e62_close > 10 * e62
-    e_big, note = protocol_error(200, bc.Protocol(), 0.026, 0.072)
-    assert e_big > 0 and "largest measured" in note
-    eq, noteq = protocol_error(4, bc.Protocol(protocol="quasistatic"), 0.01, 0.03)
-    assert eq > 1e-4 and "quasi-static" in noteq
-
-
 def test_search_result_reports_regime(tmp_path):
-    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
-    assert res.eps_b_thick > 0 and res.regime
+    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl", verify=False)
+    assert res.eps_b_thick > 0 and res.regime and res.status == "unchecked" and not res.checks
     assert res.clean == all(r["eps_contact"] > res.eps_b_thick for r in (res.lo_run, res.hi_run))
-
-
-def test_unclean_result_says_its_error_does_not_cover_it(tmp_path):
-    # N = 4, T/t = 5.3: contact comes before the thick beam buckles (sweep: unclean)
-    res = find_dstar(0.015, 0.08, 4, tol=2e-3, cache=tmp_path / "runs.jsonl")
-    assert not res.clean and "not clean" in res.regime
-    assert "NOT covered" in res.err_note

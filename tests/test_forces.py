@@ -93,3 +93,23 @@ def test_table_lookup_stays_inside_at_180_degrees():
     s = bc.Scene(0.026, 0.072, 4, 0.5)
     f_thin, f_thick, _ = lammps_forces(s, chain_positions(4, -0.25), chain_positions(4, 0.25))
     assert np.all(np.isfinite(f_thin)) and np.all(np.abs(f_thin) < 1e-15)
+
+
+@pytest.mark.parametrize("N", [4, 62])
+def test_imperfection_force_is_odd_in_y_and_of_the_stated_size(N):
+    """Straight unstrained beams far apart feel no force but the imperfection's:
+    f_x = imperfection * F_1(tau) * 2 y on every free node (F_1: the uniform force per node that
+    bends the beam by tau), zero on the clamp pairs, nothing along y."""
+    from beadchain import theory
+
+    imp = 3e-4
+    s = bc.Scene(0.02, 0.05, N, 0.5, protocol=bc.Protocol(imperfection=imp))
+    r_thin, r_thick = chain_positions(N, -0.25), chain_positions(N, 0.25)
+    f_thin, f_thick, n = lammps_forces(s, r_thin, r_thick, imperfection=True)
+    assert n == 0
+    for f, r, tau in ((f_thin, r_thin, s.t), (f_thick, r_thick, s.T)):
+        expect = imp * theory.push_per_node(tau, N, tau) * 2.0 * r[:, 1]
+        expect[[0, 1, -2, -1]] = 0.0  # clamp pairs carry no load
+        np.testing.assert_allclose(f[:, 0], expect, rtol=1e-6, atol=1e-4 * abs(expect).max())
+        np.testing.assert_allclose(f[:, 1], 0.0, atol=1e-4 * abs(expect).max())  # bond round-off: 1e-16
+        np.testing.assert_allclose(f[2:-2, 0], -f[2:-2, 0][::-1], rtol=1e-6, atol=1e-4 * abs(expect).max())  # odd in y

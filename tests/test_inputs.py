@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -59,3 +60,30 @@ def test_written_input_runs_in_plain_lmp(tmp_path):
     m = re.search(r"beadchain outcome: state (\d)", out.stdout)
     assert m and m.group(1) == "1"  # thick, as the Python runner says
     assert bc.run(bc.Scene(0.026, 0.072, 2, 0.10)).outcome == "thick"
+
+
+def test_rate_after_contact_switches_once_and_keeps_the_strain_continuous():
+    """A run whose rate after contact is 4x slower than before: the strain samples stay one
+    check_strain apart on both sides of contact (no jump, the new rate), and the run is slower."""
+    s = bc.Scene(0.026, 0.072, 2, 0.14, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08))
+    res = bc.run(s)
+    step = res.numerics["check_strain"]
+    d = np.diff(res.series[:, 0])
+    np.testing.assert_allclose(d, step, rtol=0.02)
+    assert res.numerics["check_every_after"] == pytest.approx(4 * res.numerics["check_every"], rel=0.01)
+    assert "move linear 0.0" in render(s, {"input": "in", "data": "d", "table": "tb", "series": "s"}, standalone=True)["input"].split("unfix           touch")[1]
+    assert res.outcome == "thin"
+
+
+@pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
+@pytest.mark.parametrize("D,state", [(0.10, "1"), (0.14, "2")])
+def test_written_input_with_a_slower_rate_after_contact_runs_in_plain_lmp(tmp_path, D, state):
+    s = bc.Scene(0.026, 0.072, 2, D, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08))
+    from beadchain.inputs import write_inputs
+
+    write_inputs(s, tmp_path, standalone=True)
+    out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    m = re.search(r"beadchain outcome: state (\d)", out.stdout)
+    assert m and m.group(1) == state
+    assert bc.run(s).outcome == {"1": "thick", "2": "thin"}[state]

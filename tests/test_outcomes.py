@@ -70,10 +70,11 @@ def test_cli_text_output(example_pair):
 def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
     """Two protocols, one model: same outcome, contact and snap strains within 2%.
 
-    At a slow rate (rate_factor 0.02): at the default 0.16 the dynamic contact and snap strains
-    lag the quasi-static ones by 2-4% (measured), while D* does not move (error study)."""
+    At a slow rate (rate_factor 0.005): with the push of 3e-4 the dynamic contact strain lags
+    the quasi-static one because the buckling amplitude grows from a small seed (measured at
+    N = 2, D = 0.10: 2.3% at rate_factor 0.02, 0.95% at 0.005; eps_s within 0.1% at both)."""
     t, T = example_pair
-    dyn = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(rate_factor=0.02)))
+    dyn = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(rate_factor=0.005)))
     qs = bc.run(bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic")))
     assert qs.outcome == dyn.outcome
     assert qs.eps_contact == pytest.approx(dyn.eps_contact, rel=0.02)

@@ -1,0 +1,252 @@
+"""Every D* verified on the case at hand: the checks that move a bracket's ends, and what to refine.
+
+MODEL.md's D* is a limit: the push -> 0 (removed before it can bias the outcome),
+quasi-static loading, and a vanishing *generic* imperfection (antisymmetric ones included:
+the model is mirror-symmetric, and a run that rides the symmetric branch past the point
+where it loses stability measures its own delay).  A search at finite settings gives a
+bracket [lo thick, hi thin]; it brackets that limit only if both ends keep their outcomes
+when each setting is moved toward it.  The checks, at both ends:
+
+- ``push``: the push / 10;
+- ``rate``: the strain rate after contact / 4 (the approach before contact, shared by every
+  D, is kept; quasi-static protocol: the strain step / 4);
+- ``imperfection``: the antisymmetric imperfection / 10 (a run without one is checked
+  with the default one instead).
+
+If an end changes outcome, the settings are refined and the search continues there:
+
+- ``push`` flipped: push / 10;
+- ``rate`` flipped: rate / 4 (strain step / 4);
+- ``imperfection`` flipped: in dynamics the outcome then depends on the size of the seed
+  of the antisymmetric mode, which is the signature of a delayed departure from the
+  symmetric branch (a passage that is too fast): rate / 4.  Quasi-statically it is the
+  imperfection's own bias: imperfection / 10.
+
+Where an end flips, the search goes on at that check's settings from the flipped end, so
+the check's own bracket, and the shift of D* it causes, are measured.  A D* is
+``converged`` when no check moves it by more than the tolerance; its error is measured
+there: the bracket's half-width plus the largest distance from the mid-point to a checked
+setting's D* (half the width where the ends held, since that D* then lies inside the same
+bracket; the measured shift plus the check's half-width where one flipped).
+Where the push keeps moving the switch however small it gets (contact exactly at the thick
+beam's buckling), the result is ``push-dependent``, reported with its trend (the D* of
+every push tried), never with a small error.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+from .scene import DEFAULT_IMPERFECTION, Protocol
+
+CHECKS = ("push", "rate", "imperfection")
+PUSH_FACTOR = 10.0
+RATE_FACTOR = 4.0
+IMPERFECTION_FACTOR = 10.0
+MAX_LEVELS = 5  # settings tried at most: the first and four refinements
+PUSH_DEPENDENT_AFTER = 2  # push refinements after which a switch that still moves with it is push-dependent
+
+
+@dataclass(frozen=True)
+class Check:
+    """One end of a bracket run again with one setting moved toward the model's limit."""
+
+    setting: str  # 'push', 'rate' or 'imperfection'
+    value: float  # the setting's value in the check (rate: rate_factor, or rate if explicit; step: check_strain)
+    D: float
+    expected: str  # the end's outcome at the search's settings: 'thick' (lo) or 'thin' (hi)
+    outcome: str
+    level: int  # which settings (0: the first) the bracket was found with
+
+    @property
+    def held(self) -> bool:
+        return self.outcome == self.expected
+
+    def to_dict(self) -> dict:
+        return dict(asdict(self), held=self.held)
+
+
+def _rate_value(p: Protocol) -> Tuple[str, float]:
+    if p.protocol == "quasistatic":
+        return "check_strain", p.check_strain
+    return ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
+
+
+def _slower(p: Protocol) -> Protocol:
+    """``p`` with the rate after contact / RATE_FACTOR and the approach before it kept (the
+    approach path is shared; the snap, after contact, is where the rate matters)."""
+    if p.rate is not None:
+        return p.replace(rate=p.rate / RATE_FACTOR)
+    return p.replace(rate_factor=p.rate_factor / RATE_FACTOR,
+                     approach_rate_factor=p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor)
+
+
+def variants(p: Protocol, check_strain: float) -> List[Tuple[str, float, Protocol]]:
+    """The checked settings of protocol ``p``: (setting, value, protocol), one per CHECKS entry.
+
+    ``check_strain`` is the quasi-static strain step that ``p`` resolves to (its default
+    depends on the scene)."""
+    out = [("push", p.push / PUSH_FACTOR, p.replace(push=p.push / PUSH_FACTOR))]
+    if p.protocol == "quasistatic":
+        step = (p.check_strain or check_strain) / RATE_FACTOR
+        out.append(("rate", step, p.replace(check_strain=step)))
+    else:
+        out.append(("rate", _rate_value(p)[1] / RATE_FACTOR, _slower(p)))
+    imp = p.imperfection / IMPERFECTION_FACTOR if p.imperfection > 0 else DEFAULT_IMPERFECTION
+    out.append(("imperfection", imp, p.replace(imperfection=imp)))
+    return out
+
+
+def refine(p: Protocol, flipped: Sequence[str], check_strain: float) -> Protocol:
+    """The settings to continue the search with, given the checks whose ends flipped."""
+    changes: Dict[str, float] = {}
+    if "push" in flipped:
+        changes["push"] = p.push / PUSH_FACTOR
+    slower = "rate" in flipped or ("imperfection" in flipped and p.protocol != "quasistatic" and p.imperfection > 0)
+    if slower:
+        if p.protocol == "quasistatic":
+            changes["check_strain"] = (p.check_strain or check_strain) / RATE_FACTOR
+        else:
+            q = _slower(p)
+            changes.update(rate=q.rate, rate_factor=q.rate_factor, approach_rate_factor=q.approach_rate_factor)
+    if "imperfection" in flipped:
+        if p.imperfection == 0:  # a symmetric run left its branch late: seed the antisymmetric modes
+            changes["imperfection"] = DEFAULT_IMPERFECTION
+        elif p.protocol == "quasistatic":
+            changes["imperfection"] = p.imperfection / IMPERFECTION_FACTOR
+    return p.replace(**changes)
+
+
+@dataclass
+class Level:
+    """One set of settings, the bracket the search found with it, and its checks."""
+
+    protocol: Protocol
+    lo: float
+    hi: float
+    checks: List[Check] = field(default_factory=list)
+    # for each check with a flipped end: the bracket of that check's own settings (searched on
+    # from the flipped end), and so the measured shift of D* from this level's mid-point
+    shifted: Dict[str, Tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def dstar(self) -> float:
+        return 0.5 * (self.lo + self.hi)
+
+    @property
+    def flipped(self) -> List[str]:
+        return sorted({c.setting for c in self.checks if not c.held})
+
+    def shift(self, setting: str) -> float:
+        lo, hi = self.shifted[setting]
+        return 0.5 * (lo + hi) - self.dstar
+
+    def hidden(self) -> float:
+        """The largest distance from this level's mid-point to a checked setting's D*: half the
+        width for a check whose ends held (its D* is inside the same bracket), the measured
+        shift plus the check's own half-width for one whose end flipped."""
+        out = 0.5 * (self.hi - self.lo)
+        for name, (lo, hi) in self.shifted.items():
+            out = max(out, abs(self.shift(name)) + 0.5 * (hi - lo))
+        return out
+
+    def to_dict(self) -> dict:
+        return dict(protocol=asdict(self.protocol), lo=self.lo, hi=self.hi, dstar=self.dstar, flipped=self.flipped,
+                    shifts={k: dict(lo=v[0], hi=v[1], shift=self.shift(k)) for k, v in self.shifted.items()})
+
+
+@dataclass
+class Verdict:
+    status: str  # 'converged', 'push-dependent', 'not-converged' or 'unchecked'
+    levels: List[Level]
+    err: float
+    note: str
+
+    @property
+    def final(self) -> Level:
+        return self.levels[-1]
+
+    @property
+    def checks(self) -> List[Check]:
+        return [c for lv in self.levels for c in lv.checks]
+
+
+SearchFn = Callable[[Protocol, float, float, Dict[float, dict]], Tuple[float, float, Dict[float, dict]]]
+RunFn = Callable[[Sequence[Tuple[Protocol, float]]], List[dict]]
+
+
+def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spread: float, check_strain: float,
+             tol: float = 1e-4, verify: bool = True, max_levels: int = MAX_LEVELS,
+             progress: Optional[Callable[[dict], None]] = None) -> Verdict:
+    """Search, check both ends, measure the shift of any check that flipped an end, and refine
+    and search again while a shift exceeds ``tol``.
+
+    ``search(protocol, guess, spread, seed)`` returns a bracket (lo thick, hi thin) at those
+    settings and its runs (distance -> result), starting from the runs in ``seed`` when there
+    are any;
+    ``run([(protocol, D), ...])`` runs scenes (several at once) and returns their results.
+    """
+    levels: List[Level] = []
+    seed: Dict[float, dict] = {}
+    p = protocol
+    for level in range(max_levels):
+        lo, hi, _ = search(p, guess, spread, seed)
+        lv = Level(p, lo, hi)
+        levels.append(lv)
+        w = hi - lo
+        if not verify:
+            return Verdict("unchecked", levels, 0.5 * w,
+                           f"bracket half-width {0.5 * w:.1e}; NOT verified (checks switched off)")
+        checked = variants(p, check_strain)
+        jobs = [(name, value, q, D, expected) for name, value, q in checked
+                for D, expected in ((lo, "thick"), (hi, "thin"))]
+        if progress is not None:
+            progress(dict(phase="check", level=level, lo=lo, hi=hi, runs=len(jobs)))
+        results = run([(q, D) for _, _, q, D, _ in jobs])
+        known: Dict[str, Dict[float, dict]] = {}
+        for (name, value, q, D, expected), r in zip(jobs, results):
+            lv.checks.append(Check(name, float(value), float(D), expected, r["outcome"], level))
+            known.setdefault(name, {})[float(D)] = r
+        narrow = min(0.1, max(4.0 * w / lv.dstar, 2e-3))
+        for name, value, q in checked:
+            if name in lv.flipped:  # how far did it move?  search on at the check's settings
+                if progress is not None:
+                    progress(dict(phase=f"shift of the {name} check", level=level, lo=lo, hi=hi))
+                qlo, qhi, known[name] = search(q, lv.dstar, narrow, known[name])
+                lv.shifted[name] = (qlo, qhi)
+        big = [name for name in lv.flipped if abs(lv.shift(name)) > tol]
+        if not big:
+            err = 0.5 * w + lv.hidden()
+            measured = "; ".join(f"{k} shifted D* by {lv.shift(k):+.1e}" for k in lv.shifted) or "no end flipped"
+            return Verdict("converged", levels, err,
+                           f"bracket half-width {0.5 * w:.1e} + largest shift the checks show or could hide "
+                           f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
+                           f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g} and "
+                           f"imperfection {checked[2][1]:.2g}, measured on this case")
+        q = refine(p, big, check_strain)
+        # the refined settings' runs are known where they equal one check's settings
+        match = [name for name, _, qq in checked if qq == q]
+        seed = dict(known[match[0]]) if match else {}
+        guess = lv.dstar + max((lv.shift(k) for k in big), key=abs)
+        spread = min(0.1, max(4.0 * w / guess, 2e-3))
+        p = q
+    last = levels[-1]
+    pushes = [lv.protocol.push for lv in levels]
+    n_push = sum(1 for a, b in zip(pushes, pushes[1:]) if b < a)
+    trend = ", ".join(f"push {lv.protocol.push:.1e}: D* {lv.dstar:.6g}" for lv in levels)
+    spread_d = max(lv.dstar for lv in levels) - min(lv.dstar for lv in levels)
+    err = spread_d + last.hidden() + 0.5 * (last.hi - last.lo)
+    if "push" in last.shifted and abs(last.shift("push")) > tol and n_push >= PUSH_DEPENDENT_AFTER:
+        return Verdict("push-dependent", levels, err,
+                       f"PUSH-DEPENDENT: the switch kept moving as the push fell ({trend}; the next push / "
+                       f"{PUSH_FACTOR:g} moved it by {last.shift('push'):+.1e}); the model's D* here is the "
+                       "push -> 0 limit, which these runs do not reach")
+    return Verdict("not-converged", levels, err,
+                   f"NOT CONVERGED after {len(levels)} settings: checks still move D* by more than {tol:g} ("
+                   + ", ".join(f"{k} {last.shift(k):+.1e}" for k in last.shifted) + "); D* by settings: "
+                   + "; ".join(f"{_describe(lv.protocol)}: {lv.dstar:.6g}" for lv in levels))
+
+
+def _describe(p: Protocol) -> str:
+    name, value = _rate_value(p)
+    return f"push {p.push:.1e}, {name} {value if value is not None else 'default'}, imperfection {p.imperfection:.1e}"

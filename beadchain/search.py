@@ -1,0 +1,197 @@
+"""Bracketing and multi-section on D, behind an outcome function.
+
+The search only needs a function Ds -> results (dicts with at least ``outcome``); the D*
+search (:mod:`beadchain.dstar`) gives it LAMMPS runs, the tests give it cheap stand-ins.
+Each round evaluates K distances at once, so a round shrinks the bracket by K + 1.
+
+Rules:
+- ``thick`` at D is a valid low end, ``thin`` a valid high end;
+- ``no-contact`` means D is too large: come down (it is never a high end);
+- ``unresolved``, ``apart``, ``contact-regime``, or a thick/thin pattern that is not one
+  clean switch, stop the search with SearchError: such a case is reported, never turned
+  into a number;
+- every round counts toward ``max_rounds``, new points or not, so every search ends.
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from . import theory
+from ._resources import data_json
+from .errors import ParameterError, SearchError
+
+OutcomeFn = Callable[[Sequence[float]], List[dict]]
+
+
+def _measured_lambdas() -> dict:
+    table = data_json("lambda_measured.json", default={"lambda": {}})["lambda"]
+    return {int(k): float(v) for k, v in table.items()}
+
+
+def first_guess(t: float, T: float, N: int):
+    """A starting D near the expected D*, and how far off it may be (relative).
+
+    From this model's own measured lambda_N (data/lambda_measured.json), interpolated in
+    log N between measured N, or else the Bellini-truss form with this chain's xi_N.  The
+    guess only sets where the search starts, never its result.
+    """
+    table = _measured_lambdas()
+    if table:
+        Ns = sorted(table)
+        if Ns[0] <= N <= Ns[-1]:
+            lam = float(np.interp(math.log(N), [math.log(n) for n in Ns], [table[n] for n in Ns]))
+            spread = 0.03 if N in table else 0.08
+            return max(lam * (t + T), 0.5 * (t + T) * 1.05), spread
+    lam = 0.5 + math.sqrt(theory.xi(N) / 2.0)
+    return max(lam * (t + T), 0.5 * (t + T) * 1.05), 0.1
+
+
+TOL_MIN_REL = 1e-9  # a bracket narrower than 1e-9 of D is below what a run resolves
+
+
+def check_tol(tol, dmin: float) -> None:
+    """A bisection tolerance: a finite number between 1e-9 of the contact distance and 0.1."""
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) \
+            or not TOL_MIN_REL * dmin <= tol <= 0.1:
+        raise ParameterError("tol", tol, f"must be in [{TOL_MIN_REL * dmin:.2g}, 0.1] (1e-9 of (t+T)/2 up to 0.1)")
+
+
+def cap_workers(workers: int, note=None) -> int:
+    """Workers of a local search: at least 1, at most the machine's cores (with a note)."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", workers, "must be an integer >= 1")
+    cores = os.cpu_count() or 1
+    if workers > cores:
+        if note is not None:
+            note(f"note: --workers {workers} is more than this machine's {cores} cores; using {cores}")
+        return cores
+    return workers
+
+
+class Searcher:
+    """Bracketing and multi-section with an outcome function that evaluates several D at once."""
+
+    def __init__(self, evaluate: OutcomeFn, dmin: float, tol: float, workers: int = 1,
+                 progress: Optional[Callable[[dict], None]] = None, max_rounds: int = 60):
+        check_tol(tol, dmin)
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ParameterError("workers", workers, "must be an integer >= 1")
+        self.evaluate = evaluate
+        self.dmin = dmin
+        self.tol = tol
+        self.K = int(workers)
+        self.progress = progress
+        self.max_rounds = max_rounds
+        self.runs: Dict[float, dict] = {}
+        self.rounds = 0
+
+    def seed(self, runs: Dict[float, dict]) -> None:
+        """Results already known at these distances (the bracket ends' runs of a check whose
+        settings the search now adopts): the search starts from them."""
+        for D, r in runs.items():
+            self.runs[float(D)] = dict(r, D=float(D))
+
+    def _eval(self, Ds: Sequence[float]) -> None:
+        # every call is a round, new points or not: a search whose new points coincide with old
+        # ones (a tolerance below the floating-point spacing) still ends
+        self.rounds += 1
+        if self.rounds > self.max_rounds:
+            lo, hi = self._bracket()
+            raise SearchError(f"D* search did not converge in {self.max_rounds} rounds (bracket [{lo}, {hi}]); "
+                              "a --tol below the resolution of D, or no switch in reach")
+        todo = [D for D in Ds if D not in self.runs]
+        if not todo:
+            return
+        for D, res in zip(todo, self.evaluate(todo)):
+            self.runs[D] = dict(res, D=D)
+        if self.progress is not None:
+            lo, hi = self._bracket()
+            self.progress(dict(round=self.rounds, runs=len(self.runs), lo=lo, hi=hi))
+
+    def _sorted(self):
+        return sorted(self.runs.items())
+
+    def _bracket(self):
+        """The tightest (lo, hi) with lo thick and hi thin, checking the pattern is one clean switch."""
+        seq = [(D, r["outcome"]) for D, r in self._sorted() if r["outcome"] in ("thick", "thin")]
+        lo = max((D for D, o in seq if o == "thick"), default=None)
+        hi = min((D for D, o in seq if o == "thin"), default=None)
+        return lo, hi
+
+    def _check_clean(self):
+        for D, r in self._sorted():
+            if r["outcome"] == "apart":
+                raise SearchError(f"at D = {D:.6g} both beams flipped away from each other (apart): no clean thick->thin switch")
+            if r["outcome"] == "unresolved":
+                raise SearchError(f"at D = {D:.6g} the beams touched but nothing snapped by eps_max; raise --eps-max")
+            if r["outcome"] == "contact-regime":
+                raise SearchError(f"at D = {D:.6g}: {r.get('message', 'straight beams met')}; no D* above it")
+        seq = [(D, r["outcome"]) for D, r in self._sorted() if r["outcome"] in ("thick", "thin")]
+        switches = sum(1 for (_, a), (_, b) in zip(seq, seq[1:]) if a != b)
+        if switches > 1 or (seq and switches == 1 and seq[0][1] != "thick"):
+            pattern = ", ".join(f"{D:.5g}:{o}" for D, o in seq)
+            raise SearchError(f"outcomes do not switch cleanly from thick to thin with D ({pattern})")
+        nc = [D for D, r in self.runs.items() if r["outcome"] == "no-contact"]
+        thin = [D for D, r in self.runs.items() if r["outcome"] == "thin"]
+        if nc and thin and min(nc) < max(thin):
+            raise SearchError("no-contact below a thin outcome: the runs are inconsistent (check the push and eps_max)")
+
+    def search(self, guess: float, spread: float = 0.1, min_step: float = 0.05) -> tuple:
+        """Bracket D* starting from ``guess`` (K points spread by +-``spread``), stepping
+        outward by factors of 1 + g with g = max(spread, min_step) doubling every round (so a
+        narrow start far from D* still brackets it in a few rounds), then multi-section to ``tol``."""
+        K = self.K
+        grow = max(spread, min_step)
+        if K == 1:
+            first = [guess]
+        else:
+            first = [guess * (1.0 + spread * (2.0 * i / (K - 1) - 1.0)) for i in range(K)]
+        if not self.runs:  # runs handed in with seed() stand for the first round
+            self._eval([max(D, self.dmin) for D in first])
+        # ---- bracketing
+        while True:
+            self._check_clean()
+            lo, hi = self._bracket()
+            if lo is not None and hi is not None:
+                break
+            Ds = [D for D, _ in self._sorted()]
+            nc = [D for D, r in self.runs.items() if r["outcome"] == "no-contact"]
+            if lo is None:
+                # everything so far is thin (or no contact): go down toward contact distance
+                base = min(Ds)
+                if base <= self.dmin * 1.0000001:
+                    if all(r["outcome"] == "no-contact" for r in self.runs.values()):
+                        raise SearchError(f"the beams never touch up to eps_max, even at D = {base:.6g} just above "
+                                          "(t+T)/2: raise --eps-max")
+                    raise SearchError(
+                        f"even at D = {base:.6g}, just above (t+T)/2, the thick beam does not snap: no D* above contact"
+                    )
+                step = 1.0 + grow
+                new = [max(self.dmin, base / step ** (i + 1)) for i in range(K)]
+                grow = min(2.0 * grow, 1.0)
+            else:
+                # only thick so far, or thick below no-contact
+                top = max(D for D, r in self.runs.items() if r["outcome"] == "thick")
+                if nc and min(nc) > top:
+                    ceiling = min(nc)
+                    if ceiling - top <= self.tol:
+                        raise SearchError(
+                            f"thick up to D = {top:.6g} and no contact from D = {ceiling:.6g} on: the thin beam "
+                            "never snaps before eps_max at any D that touches; raise --eps-max")
+                    new = [top + (ceiling - top) * (i + 1) / (K + 1) for i in range(K)]
+                else:
+                    step = 1.0 + grow
+                    new = [top * step ** (i + 1) for i in range(K)]
+                    grow = min(2.0 * grow, 1.0)
+            self._eval(sorted(set(new)))
+        # ---- multi-section
+        while hi - lo > self.tol:
+            new = [lo + (hi - lo) * (i + 1) / (K + 1) for i in range(K)]
+            self._eval(new)
+            self._check_clean()
+            lo, hi = self._bracket()
+        return lo, hi

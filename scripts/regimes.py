@@ -1,0 +1,141 @@
+#!/usr/bin/env python
+"""Accuracy of the default D* across regimes: each pair's default search beside a slow
+converged search of the same pair.
+
+    python scripts/regimes.py [--out data/results] [--N 2 --N 4 --N 62] [--workers 2] [--only-default]
+
+Per (t, T, N):
+- default: `find_dstar` at the default protocol and tol 1e-4, verified as always (push / 10,
+  rate / 4, imperfection / 10 at the final bracket), fresh caches, --workers processes;
+- converged: a slow search at push / 10, rate / 4 and the default imperfection, tol 5e-5,
+  verified in turn (so its checks run push / 100, rate / 16, imperfection / 10): push
+  / 10 and / 100, rate / 4 and / 16, the antisymmetric imperfection at two sizes.
+
+Writes regimes.csv (one row per pair and N, appended as each finishes: an interrupted run
+resumes where it stopped) and regimes.md (the table) into --out.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+# (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
+PAIRS = [
+    (0.02, 0.025), (0.02, 0.03), (0.03, 0.04), (0.035, 0.05), (0.03, 0.05), (0.04, 0.06),
+    (0.01, 0.02), (0.02, 0.04), (0.026, 0.072), (0.015, 0.045), (0.01, 0.04), (0.02, 0.1),
+    (0.015, 0.09), (0.01, 0.06), (0.005, 0.05), (0.0125, 0.0175),
+]
+FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "runs", "wall_s", "clean",
+          "final_push", "final_rate_factor", "levels",
+          "ref_dstar", "ref_err", "ref_status", "ref_lo", "ref_hi", "ref_runs", "ref_wall_s",
+          "diff", "within_1e-4", "within_err"]
+
+
+def search(t, T, N, protocol, tol, workers):
+    from beadchain import approach
+    from beadchain.dstar import find_dstar
+
+    with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
+        os.environ["BEADCHAIN_CACHE"] = cache
+        approach._memo.clear()
+        return find_dstar(t, T, N, tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="data/results")
+    ap.add_argument("--N", type=int, action="append", default=None)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable); default: the regime set")
+    ap.add_argument("--only-default", action="store_true", help="skip the converged reference")
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args()
+
+    import beadchain as bc
+    from beadchain.errors import BeadchainError
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "regimes.csv"
+    done = {}
+    if csv_path.exists():
+        with open(csv_path, newline="") as fh:
+            for r in csv.DictReader(fh):
+                done[(int(r["N"]), float(r["t"]), float(r["T"]))] = r
+    pairs = [tuple(float(v) for v in p.split(",")) for p in args.pair] if args.pair else PAIRS
+    Ns = args.N or [2, 4, 62]
+    if not args.report_only:
+        for N in Ns:
+            for t, T in pairs:
+                if (N, t, T) in done:
+                    continue
+                row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), sum=round(t + T, 6))
+                try:
+                    d = search(t, T, N, bc.Protocol(), 1e-4, args.workers)
+                    row.update(dstar=d.dstar, err=d.err, status=d.status, lo=d.lo, hi=d.hi, runs=len(d.runs),
+                               wall_s=round(d.wall_s, 1), clean=int(d.clean), final_push=d.protocol["push"],
+                               final_rate_factor=d.protocol["rate_factor"], levels=len(d.levels))
+                except BeadchainError as exc:
+                    row.update(status="error: " + " ".join(str(exc).split())[:200])
+                print(json.dumps(row), flush=True)
+                if not args.only_default and "dstar" in row:
+                    p0 = bc.Protocol()
+                    slow = p0.replace(push=p0.push / 10, rate_factor=p0.rate_factor / 4)
+                    try:
+                        r = search(t, T, N, slow, 5e-5, args.workers)
+                        row.update(ref_dstar=r.dstar, ref_err=r.err, ref_status=r.status, ref_lo=r.lo, ref_hi=r.hi,
+                                   ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1))
+                        diff = row["dstar"] - r.dstar
+                        row.update(diff=diff, **{"within_1e-4": int(abs(diff) <= 1e-4),
+                                                 "within_err": int(abs(diff) <= row["err"])})
+                    except BeadchainError as exc:
+                        row.update(ref_status="error: " + " ".join(str(exc).split())[:200])
+                    print(json.dumps(row), flush=True)
+                new = not csv_path.exists()
+                with open(csv_path, "a", newline="") as fh:
+                    w = csv.DictWriter(fh, fieldnames=FIELDS)
+                    if new:
+                        w.writeheader()
+                    w.writerow(row)
+                done[(N, t, T)] = row
+    write_report(csv_path, out / "regimes.md")
+
+
+def _f(v, fmt):
+    try:
+        return format(float(v), fmt)
+    except (TypeError, ValueError):
+        return str(v) if v not in (None, "") else "-"
+
+
+def write_report(csv_path: Path, md_path: Path):
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    rows.sort(key=lambda r: (int(r["N"]), float(r["ratio"]), float(r["sum"])))
+    lines = ["# Default D* against a slow converged search, by regime", "",
+             "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
+             "caches. Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
+             "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
+             "| N | t | T | T/t | t+T | default D* | err | status | runs | wall s | converged D* | its err | "
+             "runs | wall s | diff | ok |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ok = "-"
+        if r.get("diff") not in (None, ""):
+            ok = "yes" if r["within_1e-4"] == "1" and r["within_err"] == "1" else "NO"
+        lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {_f(r['ratio'], '.3g')} | {_f(r['sum'], '.3g')} | "
+                     f"{_f(r.get('dstar'), '.6f')} | {_f(r.get('err'), '.1e')} | {r.get('status') or '-'} | "
+                     f"{r.get('runs') or '-'} | {r.get('wall_s') or '-'} | {_f(r.get('ref_dstar'), '.6f')} | "
+                     f"{_f(r.get('ref_err'), '.1e')} | {r.get('ref_runs') or '-'} | {r.get('ref_wall_s') or '-'} | "
+                     f"{_f(r.get('diff'), '+.1e')} | {ok} |")
+    md_path.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""Cache keys come from what determines a run: a change in a template, in a model constant or
+in the LAMMPS version misses the cache."""
+import shutil
+
+import pytest
+
+import beadchain as bc
+from beadchain import _resources, approach
+from beadchain.runcache import RunCache
+
+
+@pytest.fixture
+def templates_copy(tmp_path, monkeypatch):
+    """The package's templates and engine sources copied, so that a test may edit them."""
+    from beadchain.inputs import template_dir
+
+    tdir = tmp_path / "templates"
+    shutil.copytree(template_dir(), tdir)
+    monkeypatch.setattr(_resources, "package_dir", lambda *a: tdir)
+    _resources.code_fingerprint.cache_clear()
+    yield tdir
+    _resources.code_fingerprint.cache_clear()
+
+
+def test_a_template_change_misses_the_run_cache(tmp_path, templates_copy):
+    scene = bc.Scene(0.026, 0.072, 2, 0.10)
+    cache = RunCache(tmp_path / "runs.jsonl")
+    cache.put(scene, dict(outcome="thick"))
+    assert RunCache(tmp_path / "runs.jsonl").get(scene) == dict(outcome="thick")
+    before = approach.key(scene)
+    with open(templates_copy / "scene.in.j2", "a") as fh:
+        fh.write("\n# a changed template\n")
+    _resources.code_fingerprint.cache_clear()
+    assert RunCache(tmp_path / "runs.jsonl").get(scene) is None
+    assert approach.key(scene) != before
+
+
+def test_a_model_constant_or_lammps_version_change_misses_the_cache(tmp_path, monkeypatch):
+    scene = bc.Scene(0.026, 0.072, 2, 0.10)
+    RunCache(tmp_path / "runs.jsonl").put(scene, dict(outcome="thick"))
+    _resources.code_fingerprint.cache_clear()
+    engine = tmp_path / "engine"
+    code = _resources.Path(_resources.__file__).resolve().parent
+    shutil.copytree(code, engine / "beadchain")
+    model = engine / "beadchain" / "model.py"
+    model.write_text(model.read_text().replace("return self.tau**3 / (12.0 * self.l)", "return self.tau**3 / (12.1 * self.l)"))
+    monkeypatch.setattr(_resources, "__file__", str(engine / "beadchain" / "_resources.py"))
+    try:
+        assert RunCache(tmp_path / "runs.jsonl").get(scene) is None
+        monkeypatch.setattr(_resources, "__file__", str(code / "_resources.py"))
+        _resources.code_fingerprint.cache_clear()
+        assert RunCache(tmp_path / "runs.jsonl").get(scene) == dict(outcome="thick")
+        import beadchain._lammps as lm
+
+        monkeypatch.setattr(lm, "lammps_version", lambda: "1999.1.1")
+        _resources.code_fingerprint.cache_clear()
+        assert RunCache(tmp_path / "runs.jsonl").get(scene) is None
+    finally:
+        _resources.code_fingerprint.cache_clear()
+
+
+def test_no_cache_writes_no_approach_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    approach._memo.clear()
+    with approach.disk_cache(False):
+        approach.get_approach(bc.Scene(0.026, 0.072, 2, 0.10))
+    assert not list(tmp_path.glob("approach-*"))
+    approach._memo.clear()

@@ -1,0 +1,105 @@
+"""The verification of a D* on stand-ins: outcome functions whose switch moves with the push,
+the rate and the imperfection, as the real runs' do."""
+import math
+
+import pytest
+
+from beadchain.convergence import converge, refine, variants
+from beadchain.scene import DEFAULT_IMPERFECTION, Protocol
+from beadchain.search import Searcher
+
+DMIN = 0.0251
+
+
+def switch_of(p: Protocol, push_slope=2.0, rate_slope=0.01, delay=3e-3, seed_slope=4e-4, push_log=0.0):
+    """A model switch: D*(settings) -> limit 0.074 as push, rate -> 0 with an imperfection present.
+
+    A symmetric run (imperfection 0) leaves late (delay); with an imperfection the delay shrinks
+    like the log of the seed and vanishes with the rate, as a slow passage through a bifurcation."""
+    d = 0.074 + push_slope * p.push + rate_slope * p.rate_factor
+    if p.imperfection == 0:
+        d += delay
+    else:
+        d += seed_slope * p.rate_factor / 0.08 * math.log10(DEFAULT_IMPERFECTION / p.imperfection + 1.0)
+    if push_log:
+        d += push_log * math.log10(p.push / 3e-4)
+    return d
+
+
+def harness(**kw):
+    calls = []
+
+    def run(jobs):
+        calls.append(len(jobs))
+        return [dict(outcome="thick" if D < switch_of(p, **kw) else "thin", eps_contact=0.01) for p, D in jobs]
+
+    def search(p, guess, spread, seed):
+        s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
+        s.seed(seed)
+        lo, hi = s.search(guess, spread, min_step=spread)
+        return lo, hi, dict(s.runs)
+
+    return search, run, calls
+
+
+def test_checks_catch_push_and_rate_and_the_result_brackets_the_limit():
+    search, run, _ = harness()
+    v = converge(search, run, Protocol(push=3e-3, rate_factor=0.08), 0.075, 0.03, check_strain=1e-5)
+    assert v.status == "converged"
+    final = v.final
+    limit_shift = abs(switch_of(final.protocol) - 0.074)
+    # the final settings' switch is inside the bracket, and the limit within err of the mid-point
+    assert final.lo < switch_of(final.protocol) <= final.hi
+    assert abs(final.dstar - 0.074) <= v.err + limit_shift
+    assert abs(final.dstar - 0.074) < 2e-4
+    # the push was refined (2 x 3e-3 = 6e-3 is far outside a 1e-4 bracket), so was the rate
+    assert final.protocol.push < 3e-3 and final.protocol.rate_factor < 0.08
+    assert len(v.levels) >= 2 and v.levels[0].flipped
+    # every check is recorded, six per level (3 settings x 2 ends); where an end flipped at the
+    # last level, that check's own D* was searched and moved by less than the tolerance
+    assert all(len(lv.checks) == 6 for lv in v.levels)
+    assert set(final.shifted) == set(final.flipped)
+    assert all(abs(final.shift(k)) <= 1e-4 for k in final.shifted)
+    assert {c.setting for c in v.checks} == {"push", "rate", "imperfection"}
+    # err: half-width + the largest distance to a checked setting's D* (at least the half-width)
+    assert v.err == pytest.approx(0.5 * (final.hi - final.lo) + final.hidden())
+    assert v.err >= final.hi - final.lo
+
+
+def test_a_switch_that_moves_with_the_push_for_good_is_reported_as_such():
+    search, run, _ = harness(push_slope=0.0, push_log=2e-3)  # moves 2e-3 per decade of push, forever
+    v = converge(search, run, Protocol(), 0.075, 0.03, check_strain=1e-5)
+    assert v.status == "push-dependent"
+    assert "PUSH-DEPENDENT" in v.note
+    assert v.err > 4e-3  # the spread of the trend, not a bracket half-width
+    pushes = [lv.protocol.push for lv in v.levels]
+    assert pushes == sorted(pushes, reverse=True) and pushes[-1] < pushes[0] / 100
+
+
+def test_a_symmetric_run_is_caught_by_the_imperfection_check():
+    search, run, _ = harness()
+    v = converge(search, run, Protocol(push=3e-5, rate_factor=0.005, imperfection=0.0), 0.075, 0.03, check_strain=1e-5)
+    first = v.levels[0]
+    assert "imperfection" in first.flipped  # the symmetric run's switch was 3e-3 late
+    assert v.levels[1].protocol.imperfection == DEFAULT_IMPERFECTION
+    assert v.status == "converged" and abs(v.final.dstar - 0.074) < 2e-4
+
+
+def test_settings_already_converged_cost_one_round_of_checks():
+    search, run, calls = harness(push_slope=0.0, rate_slope=0.0, seed_slope=0.0)
+    v = converge(search, run, Protocol(), 0.075, 0.03, check_strain=1e-5)
+    assert v.status == "converged" and len(v.levels) == 1 and len(v.checks) == 6
+    assert calls[-1] == 6  # all six checks in one batch
+
+
+def test_variants_and_refinement_rules():
+    p = Protocol(push=3e-4, rate_factor=0.08, imperfection=1e-4)
+    names = {n: (v, q) for n, v, q in variants(p, 1e-5)}
+    assert names["push"][1].push == pytest.approx(3e-5)
+    assert names["rate"][1].rate_factor == pytest.approx(0.02)
+    assert names["imperfection"][1].imperfection == pytest.approx(1e-5)
+    assert refine(p, ["imperfection"], 1e-5).rate_factor == pytest.approx(0.02)  # dynamics: slower passage
+    qs = Protocol(protocol="quasistatic", imperfection=1e-4)
+    assert dict((n, v) for n, v, _ in variants(qs, 1e-5))["rate"] == pytest.approx(2.5e-6)
+    assert refine(qs, ["imperfection"], 1e-5).imperfection == pytest.approx(1e-5)
+    assert refine(Protocol(rate=1e-4), ["rate"], 1e-5).rate == pytest.approx(2.5e-5)

@@ -1,0 +1,137 @@
+"""Property-based fuzzing of the inputs a user types: every case ends with exit 0 and a valid
+result, or exit 2 and one line naming what is wrong; never a traceback, never a hang."""
+import math
+import signal
+
+import pytest
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import beadchain as bc
+from beadchain.cli import main
+from beadchain.errors import BeadchainError
+
+numbers = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(min_value=1e-6, max_value=1.0),
+    st.integers(min_value=-10**6, max_value=10**6),
+    st.sampled_from([0, -1, 1e-300, 1e300, 0.5, 0.05, 1e-13]),
+)
+text_numbers = st.one_of(
+    numbers.map(repr),
+    st.sampled_from(["", "abc", "1e", "--", "nan", "inf", "-inf", "0x10", "1,5", " 0.1", "$x", "1e-4\n", "'"]),
+    st.text(max_size=8),
+)
+
+
+class Timeout(Exception):
+    pass
+
+
+@pytest.fixture
+def deadline():
+    def handler(*_):
+        raise Timeout("a case ran longer than 30 s")
+
+    old = signal.signal(signal.SIGALRM, handler)
+    yield lambda s: signal.alarm(s)
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(t=numbers, T=numbers, N=st.one_of(st.integers(-5, 3000), numbers), D=numbers, Ec=numbers,
+       push=numbers, rate_factor=numbers, imperfection=numbers, dt_factor=numbers, eps_max=st.one_of(st.none(), numbers))
+def test_scene_and_protocol_validate_or_refuse(t, T, N, D, Ec, push, rate_factor, imperfection, dt_factor, eps_max):
+    try:
+        p = bc.Protocol(push=push, rate_factor=rate_factor, imperfection=imperfection, dt_factor=dt_factor, eps_max=eps_max)
+        s = bc.Scene(t=t, T=T, N=N, D=D, Ec=Ec, protocol=p)
+    except bc.ParameterError as exc:
+        assert exc.name and str(exc).startswith("invalid ")
+        return
+    assert 0 < s.t < s.T < 0.5 and 2 <= s.N <= 2000 and s.D > 0.5 * (s.t + s.T)
+    assert all(math.isfinite(v) for v in (s.t, s.T, s.D, s.Ec, p.push, p.rate_factor, p.imperfection))
+    if s.N <= 300:
+        from beadchain.numerics import resolve
+
+        try:
+            num = resolve(s)  # a valid scene resolves to finite numerics, or names what is too slow
+        except bc.ParameterError as exc:
+            assert exc.name in ("rate", "rate_factor")
+            return
+        assert num.dt > 0 and num.max_steps >= 1 and math.isfinite(num.rate)
+
+
+def _check(result):
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exit_code in (0, 2), (result.exit_code, result.output)
+    if result.exit_code == 2:
+        errors = [ln for ln in result.stderr.splitlines() if ln.strip()]
+        assert len(errors) == 1 and errors[0].startswith("Error"), result.stderr
+        assert "Traceback" not in result.stderr
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(t=text_numbers, T=text_numbers, N=text_numbers, D=text_numbers,
+       extra=st.lists(st.tuples(st.sampled_from(["--Ec", "--push", "--rate-factor", "--imperfection", "--dt-factor",
+                                                 "--eps-max", "--max-steps", "--check-strain", "--wall-limit",
+                                                 "--rate", "--gamma", "--damping-ratio", "--force-tol"]),
+                                text_numbers), max_size=3))
+def test_run_write_input_from_any_argument_strings(tmp_path_factory, deadline, t, T, N, D, extra):
+    out = tmp_path_factory.mktemp("w")
+    args = ["run", "--t", t, "--T", T, "--N", N, "--D", D, "--write-input", str(out)]
+    for flag, value in extra:
+        args += [flag, value]
+    deadline(30)
+    try:
+        result = CliRunner().invoke(main, args)
+    finally:
+        deadline(0)
+    _check(result)
+    if result.exit_code == 0:
+        assert (out / "in.beadchain").exists() and (out / "beads.data").exists()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(N=text_numbers, t=st.one_of(st.none(), text_numbers), T=st.one_of(st.none(), text_numbers),
+       xi=st.one_of(st.none(), text_numbers))
+def test_theory_from_any_argument_strings(deadline, N, t, T, xi):
+    args = ["theory", "--N", N]
+    for flag, v in (("--t", t), ("--T", T), ("--xi", xi)):
+        if v is not None:
+            args += [flag, v]
+    deadline(30)
+    try:
+        result = CliRunner().invoke(main, args)
+    finally:
+        deadline(0)
+    _check(result)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tol=text_numbers, guess=st.one_of(st.none(), text_numbers), spread=st.one_of(st.none(), text_numbers),
+       workers=st.one_of(st.none(), text_numbers))
+def test_dstar_flags_are_checked_before_any_run(deadline, tmp_path_factory, tol, guess, spread, workers, monkeypatch):
+    """Every dstar flag value is either refused at once or accepted; the search itself is
+    replaced by a stand-in here, so that this test only sees the checking of its inputs."""
+    import beadchain.dstar as dstar
+
+    calls = []
+
+    def fake_converge(search, run, protocol, guess, spread, check_strain, **kw):
+        calls.append(1)
+        raise BeadchainError("stand-in search: inputs accepted")
+
+    monkeypatch.setattr(dstar, "converge", fake_converge)
+    args = ["dstar", "--t", "0.026", "--T", "0.072", "--N", "2", "--tol", tol, "--no-cache"]
+    for flag, v in (("--guess", guess), ("--spread", spread), ("--workers", workers)):
+        if v is not None:
+            args += [flag, v]
+    deadline(30)
+    try:
+        result = CliRunner().invoke(main, args)
+    finally:
+        deadline(0)
+    _check(result)
+    assert result.exit_code == 2  # refused, or the stand-in's one-line error
