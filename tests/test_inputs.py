@@ -67,10 +67,18 @@ def test_rate_after_contact_switches_once_and_keeps_the_strain_continuous():
     check_strain apart on both sides of contact (no jump, the new rate), and the run is slower."""
     s = bc.Scene(0.026, 0.072, 2, 0.14, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08))
     res = bc.run(s)
-    step = res.numerics["check_strain"]
+    n = res.numerics
+    before = n["approach_rate"] * n["dt"] * n["check_every"]
+    after = n["rate"] * n["dt"] * n["check_every_after"]
+    assert n["rate"] == pytest.approx(n["approach_rate"] / 4, rel=1e-12)
     d = np.diff(res.series[:, 0])
-    np.testing.assert_allclose(d, step, rtol=0.02)
-    assert res.numerics["check_every_after"] == pytest.approx(4 * res.numerics["check_every"], rel=0.01)
+    is_before = np.isclose(d, before, rtol=1e-6, atol=0)
+    is_after = np.isclose(d, after, rtol=1e-6, atol=0)
+    # no jump: every sample step is one check at one of the rates, but for the one across the
+    # switch (LAMMPS samples on multiples of the new interval, so it is shorter, never longer)
+    k = int(np.argmin(is_before))
+    assert is_before[:k].all() and 0 < d[k] <= after * (1 + 1e-6) and is_after[k + 1:].all() and 0 < k < len(d) - 1
+    assert res.series[k, 0] == pytest.approx(res.eps_contact, abs=1e-12)  # the switch is at contact
     assert "move linear 0.0" in render(s, {"input": "in", "data": "d", "table": "tb", "series": "s"}, standalone=True)["input"].split("unfix           touch")[1]
     assert res.outcome == "thin"
 
