@@ -171,6 +171,9 @@ def energy_scale(scene: Scene) -> float:
     return 1e4 / (10.0 * scene.t**5)
 
 
+QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
+
+
 def after_contact(num: Numerics, series: str) -> list:
     """LAMMPS commands run at first contact, besides removing the push: in dynamics, where the
     rate after contact differs from the approach rate, the clamp pairs are re-driven at the new
@@ -239,6 +242,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         check_every=num.check_every,
         check_after=num.check_every_after,
         after_contact=after_contact(num, files["series"]),
+        qs=dict(coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,

@@ -46,6 +46,11 @@ def read_sidecar(path: Path) -> dict:
 def strain_of_steps(meta: dict, steps: np.ndarray) -> np.ndarray:
     """Each frame's strain from its step: the sidecar's piecewise-linear ``strain`` map
     [[s0, e0, k], ...] (eps = e0 + k (s - s0) from step s0 on), or eps0 + rate dt s."""
+    if meta.get("frame_eps") is not None:  # quasi-static: one frame per accepted strain step
+        eps = np.asarray(meta["frame_eps"], dtype=float)
+        if eps.shape != steps.shape:
+            raise DumpError(f"the sidecar lists {eps.size} frame strains for {steps.size} frames")
+        return eps
     segments = meta.get("strain")
     if not segments:
         n = meta["numerics"]

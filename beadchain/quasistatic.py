@@ -23,7 +23,7 @@ import numpy as np
 
 from ._lammps import new_instance
 from .errors import BudgetExceededError, SimulationError
-from .inputs import energy_scale, write_inputs
+from .inputs import QS_COARSE, energy_scale, write_inputs
 from .numerics import Numerics, resolve
 from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
 from .scene import Scene
@@ -48,6 +48,8 @@ class QuasiStaticDriver:
         S = energy_scale(scene)
         self.ftol = scene.protocol.force_tol * S * self.num.push_thin
         self.iterations = 0
+        self.dump_path: Optional[Path] = None
+        self.frame_eps: list = []
 
     # -------------------------------------------------------------- state
     def _ids(self) -> np.ndarray:
@@ -96,25 +98,47 @@ class QuasiStaticDriver:
             self.pushing = False
 
     def observe(self):
+        """(eps, dthin, dthick, contact, state) of the current state."""
         v = self.lmp.extract_variable
         return (self.eps, v("dthin"), v("dthick"), v("contact"), v("state"))
+
+    def keep(self, obs):
+        """An accepted state: with a dump, its frame is written.  Returns ``obs``."""
+        if self.dump_path is not None:
+            from .inputs import lammps_quote
+
+            self.lmp.command(f"write_dump all custom {lammps_quote(self.dump_path)} id mol type x y z diameter "
+                             f"modify format float %.17g sort id append {'yes' if self.frame_eps else 'no'}")
+            self.frame_eps.append(float(obs[0]))
+        return obs
+
+    def dump_to(self, path: Path):
+        """Write a trajectory frame at every observed (accepted) state from now on."""
+        self.dump_path = Path(path)
+        self.frame_eps = []
 
     def close(self):
         self.lmp.close()
 
 
 def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = None,
-                    reuse_approach: bool = False) -> RunResult:
+                    reuse_approach: bool = False, dump: Optional[dict] = None) -> RunResult:
     """Quasi-static run of a scene: outcome, eps_c and eps_s to within check_strain.
 
     With ``reuse_approach`` the run starts from the last saved equilibrium of the shared
     approach path (:func:`compute_approach`) before the strain at which the beams first
     touch; the strain steps after it are the ones a run from eps = 0 takes.
+
+    ``dump`` = {"path": ...} writes a trajectory with one frame per accepted strain step (its
+    strains go into the sidecar), moved to the path after the run as in dynamics.
     """
+    from .runner import DUMP_NAME, check_output_path, publish_dump
+
     num = resolve(scene)
     start = time.perf_counter()
     begin = None
-    if reuse_approach:
+    target = check_output_path(dump["path"], "dump") if dump is not None else None
+    if reuse_approach and dump is None:
         from .approach import start_for
 
         begin = start_for(scene)
@@ -127,8 +151,12 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
             drv = QuasiStaticDriver(scene, Path(tmp), num, start=begin)
         except Exception as exc:
             raise SimulationError(f"could not set up the quasi-static run of {scene}: {exc}") from None
+        if target is not None:
+            drv.dump_to(Path(tmp) / DUMP_NAME)
         try:
             outcome, eps_c, series = _drive(drv, num, start, progress)
+            if target is not None:
+                publish_dump(drv.dump_path, target, scene, num, 1, None, frame_eps=drv.frame_eps)
         except SimulationError:  # already explained (BudgetExceededError included)
             raise
         except Exception as exc:
@@ -157,7 +185,7 @@ def run_quasistatic(scene: Scene, progress: Optional[Callable[[dict], None]] = N
 
 
 def _coarse_step(num: Numerics) -> float:
-    return 16.0 * num.check_strain
+    return QS_COARSE * num.check_strain
 
 
 def compute_approach(scene: Scene, reach: Optional[float] = None):
@@ -200,7 +228,7 @@ def _drive(drv: QuasiStaticDriver, num: Numerics, start: float, progress):
     coarse = _coarse_step(num)
     de = coarse
     drv.relax()
-    series = [drv.observe()]
+    series = [drv.keep(drv.observe())]
     eps_c = None
     while True:
         if drv.eps >= num.eps_max:
@@ -218,12 +246,12 @@ def _drive(drv: QuasiStaticDriver, num: Numerics, start: float, progress):
             drv.lmp.command(f"variable eps equal {float(eps0):.17g}")
             de *= 0.5
             continue
-        series.append(obs)
+        series.append(drv.keep(obs))
         if eps_c is None and obs[3] > 0:
             eps_c = obs[0]
             drv.remove_push()
             drv.relax()
-            series.append(drv.observe())
+            series.append(drv.keep(drv.observe()))
             de = coarse
         state = int(round(series[-1][4]))
         if eps_c is not None and state in STATE_CODES:

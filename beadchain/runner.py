@@ -64,7 +64,8 @@ def check_output_path(path, name: str) -> Path:
     return target
 
 
-def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, every: int, segments: list):
+def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, every: int, segments: Optional[list],
+                 frame_eps: Optional[list] = None):
     """Move a finished trajectory to ``target`` and write its sidecar ``target.json``: the scene,
     the numerics, and what the dump must hold (atoms, frames, last step), which
     :class:`beadchain.inspect.Trajectory` checks before it trusts either file."""
@@ -74,11 +75,14 @@ def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, every
     from .dumpfile import scan_dump
 
     info = scan_dump(written)
-    meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=segments[0][1], every=every, strain=segments,
+    strain = dict(strain=segments) if frame_eps is None else dict(frame_eps=frame_eps)
+    meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=(segments or [[0, frame_eps[0]]])[0][1], every=every,
+                **strain,
                 columns="id mol type x y z diameter", n_atoms=info["n_atoms"], n_frames=info["n_frames"],
                 last_step=info["last_step"], box=info["box"],
-                note="strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last entry of "
-                     "`strain` with s0 <= s (the rate changes at first contact where the approach rate differs)")
+                note="dynamic runs: strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last "
+                     "entry of `strain` with s0 <= s (the rate changes at first contact where the approach rate "
+                     "differs); quasi-static runs: `frame_eps` lists every frame's strain")
     tmp_meta = written.with_name(written.name + ".json")
     tmp_meta.write_text(json.dumps(meta, indent=1))
     shutil.move(str(written), str(target))
@@ -116,7 +120,8 @@ class LammpsRunner:
         if scene.protocol.protocol == "quasistatic":
             from .quasistatic import run_quasistatic
 
-            return run_quasistatic(scene, progress=self.progress, reuse_approach=self.reuse_approach and dump is None)
+            return run_quasistatic(scene, progress=self.progress, reuse_approach=self.reuse_approach and dump is None,
+                                   dump=dump)
         if self.workdir is not None:
             return self._run_in(scene, Path(self.workdir), dump)
         with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:

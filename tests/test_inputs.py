@@ -95,3 +95,26 @@ def test_written_input_with_a_slower_rate_after_contact_runs_in_plain_lmp(tmp_pa
     m = re.search(r"beadchain outcome: state (\d)", out.stdout)
     assert m and m.group(1) == state
     assert bc.run(s).outcome == {"1": "thick", "2": "thin"}[state]
+
+
+@pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
+@pytest.mark.parametrize("N,D,state", [(2, 0.10, "1"), (2, 0.14, "2"),
+                                       pytest.param(4, 0.10, "1", marks=pytest.mark.slow),
+                                       pytest.param(4, 0.14, "2", marks=pytest.mark.slow)])
+def test_quasistatic_input_runs_in_plain_lmp(tmp_path, N, D, state):
+    """The standalone quasi-static input is a loop of displacement and minimisation in LAMMPS's
+    own language and prints the outcome line; it agrees with the Python driver."""
+    s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(protocol="quasistatic"))
+    from beadchain.inputs import write_inputs
+
+    write_inputs(s, tmp_path, standalone=True)
+    text = (tmp_path / "in.beadchain").read_text()
+    assert "minimize" in text and "label           step" in text and "\nrun " not in text
+    out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    m = re.search(r"beadchain outcome: state (\d) .* at eps = (\S+), eps_contact = (\S+)", out.stdout)
+    assert m and m.group(1) == state
+    api = bc.run(s)
+    assert api.outcome == {"1": "thick", "2": "thin"}[state]
+    # the loop takes coarse steps up to contact: its contact strain is within one coarse step
+    assert abs(float(m.group(3)) - api.eps_contact) <= 16 * api.numerics["check_strain"] * 1.001

@@ -74,3 +74,25 @@ def test_inspect_cli_writes_figures(thin_run, tmp_path):
     assert "outcome      thin" in res.output
     assert (tmp_path / "shapes.png").stat().st_size > 10000
     assert (tmp_path / "centre_nodes.png").stat().st_size > 10000
+
+
+def test_quasistatic_dump_inspected_gives_the_runs_outcome(tmp_path):
+    """One frame per accepted strain step, its strains in the sidecar: the trajectory read back
+    gives the run's outcome, contact and snap strains."""
+    path = tmp_path / "qs.lammpstrj"
+    res = bc.run(bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(protocol="quasistatic")), dump={"path": str(path)})
+    traj = Trajectory(path)
+    d = traj.derive()
+    assert d["outcome"] == res.outcome == "thick"
+    assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-12)
+    assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-9)
+    assert len(traj.eps) == len(res.series) and np.all(np.diff(traj.eps) >= 0)
+
+
+def test_universe_is_the_corrected_mdanalysis_universe(thin_run):
+    _, path = thin_run
+    u = Trajectory(path).universe
+    raw = raw_dump_frames(path)
+    u.trajectory[-1]
+    order = np.argsort(u.atoms.ids)
+    np.testing.assert_allclose(u.atoms.positions[order, :2], raw[-1], atol=2e-7)
