@@ -22,18 +22,20 @@ If an end changes outcome, the settings are refined and the search continues the
   symmetric branch (a passage that is too fast): rate / 4.  Quasi-statically it is the
   imperfection's own bias: imperfection / 10.
 
-Where an end flips, the search goes on at that check's settings from the flipped end, so
-the check's own bracket, and the shift of D* it causes, are measured.  A D* is
-``converged`` when no check moves it by more than the tolerance; its error is measured
-there: the bracket's half-width plus the largest distance from the mid-point to a checked
-setting's D* (half the width where the ends held, since that D* then lies inside the same
-bracket; the measured shift plus the check's half-width where one flipped).
+Where an end flips, one probe run at that check's settings, ``tol`` beyond the mid-point on
+the flipped side, tells whether the check moved D* by more than ``tol`` (then the
+settings are refined) or not (then the check's D* is bracketed between the flipped end and
+the probe).  A D* is ``converged`` when no check moves it by more than the tolerance; its
+error is measured there: the bracket's half-width plus the largest distance from the
+mid-point to a checked setting's D* (half the width where the ends held, since that D*
+then lies inside the same bracket; the far end of the probe's bracket where one flipped).
 Where the push keeps moving the switch however small it gets (contact exactly at the thick
 beam's buckling), the result is ``push-dependent``, reported with its trend (the D* of
 every push tried), never with a small error.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -125,9 +127,10 @@ class Level:
     lo: float
     hi: float
     checks: List[Check] = field(default_factory=list)
-    # for each check with a flipped end: the bracket of that check's own settings (searched on
-    # from the flipped end), and so the measured shift of D* from this level's mid-point
-    shifted: Dict[str, Tuple[float, float]] = field(default_factory=dict)
+    # for each check with a flipped end: where that check's own D* lies, found by one probe
+    # run `tol` beyond the mid-point on the flipped side: (lo, hi) when the probe brackets it
+    # (a shift of at most tol), or (probe, None) / (None, probe) when it lies beyond the probe
+    shifted: Dict[str, Tuple[Optional[float], Optional[float]]] = field(default_factory=dict)
 
     @property
     def dstar(self) -> float:
@@ -137,22 +140,33 @@ class Level:
     def flipped(self) -> List[str]:
         return sorted({c.setting for c in self.checks if not c.held})
 
+    def big(self, setting: str) -> bool:
+        """Did this check move D* by more than the probe distance (tol)?"""
+        return None in self.shifted[setting]
+
     def shift(self, setting: str) -> float:
+        """The check's shift of D*: its bracket's mid-point minus this level's; where the probe
+        did not bracket it, the probe's distance, a lower bound (with its sign)."""
         lo, hi = self.shifted[setting]
+        if lo is None or hi is None:
+            return (lo if hi is None else hi) - self.dstar
         return 0.5 * (lo + hi) - self.dstar
 
     def hidden(self) -> float:
         """The largest distance from this level's mid-point to a checked setting's D*: half the
-        width for a check whose ends held (its D* is inside the same bracket), the measured
-        shift plus the check's own half-width for one whose end flipped."""
+        width for a check whose ends held (its D* is inside the same bracket), the far end of
+        the probe's bracket for one whose end flipped."""
         out = 0.5 * (self.hi - self.lo)
         for name, (lo, hi) in self.shifted.items():
-            out = max(out, abs(self.shift(name)) + 0.5 * (hi - lo))
+            if lo is None or hi is None:
+                return math.inf
+            out = max(out, abs(lo - self.dstar), abs(hi - self.dstar))
         return out
 
     def to_dict(self) -> dict:
         return dict(protocol=asdict(self.protocol), lo=self.lo, hi=self.hi, dstar=self.dstar, flipped=self.flipped,
-                    shifts={k: dict(lo=v[0], hi=v[1], shift=self.shift(k)) for k, v in self.shifted.items()})
+                    shifts={k: dict(lo=v[0], hi=v[1], shift=self.shift(k), beyond_tol=self.big(k))
+                            for k, v in self.shifted.items()})
 
 
 @dataclass
@@ -207,19 +221,36 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         for (name, value, q, D, expected), r in zip(jobs, results):
             lv.checks.append(Check(name, float(value), float(D), expected, r["outcome"], level))
             known.setdefault(name, {})[float(D)] = r
-        narrow = min(0.1, max(4.0 * w / lv.dstar, 2e-3))
+        # how far did a flipped check move D*?  One probe run, tol beyond the mid-point on the
+        # flipped side, tells whether by more than tol (refine) or not (and bounds the shift)
+        probes = []
         for name, value, q in checked:
-            if name in lv.flipped:  # how far did it move?  search on at the check's settings
-                if progress is not None:
-                    progress(dict(phase=f"shift of the {name} check", level=level, lo=lo, hi=hi))
-                qlo, qhi, known[name] = search(q, lv.dstar, narrow, known[name])
-                lv.shifted[name] = (qlo, qhi)
-        big = [name for name in lv.flipped if abs(lv.shift(name)) > tol]
+            if name not in lv.flipped:
+                continue
+            lo_held = known[name][lo]["outcome"] == "thick"
+            hi_held = known[name][hi]["outcome"] == "thin"
+            if lo_held == hi_held:  # both ends flipped: not one shift of the switch; refine
+                lv.shifted[name] = (None, lv.dstar) if known[name][lo]["outcome"] == "thin" else (lv.dstar, None)
+                continue
+            probes.append((name, q, lv.dstar + tol if lo_held else lv.dstar - tol, lo_held))
+        if probes:
+            if progress is not None:
+                progress(dict(phase="probe of " + ", ".join(n for n, _, _, _ in probes), level=level, lo=lo, hi=hi))
+            for (name, q, P, up), r in zip(probes, run([(q, P) for _, q, P, _ in probes])):
+                known[name][float(P)] = r
+                lv.checks.append(Check(name, float(dict((n, v) for n, v, _ in checked)[name]), float(P),
+                                       "thin" if up else "thick", r["outcome"], level))
+                if up:  # D*_q above hi: bracketed by (hi, P) if P is thin
+                    lv.shifted[name] = (hi, P) if r["outcome"] == "thin" else (P, None)
+                else:  # D*_q below lo: bracketed by (P, lo) if P is thick
+                    lv.shifted[name] = (P, lo) if r["outcome"] == "thick" else (None, P)
+        big = [name for name in lv.flipped if lv.big(name)]
         if not big:
             err = 0.5 * w + lv.hidden()
-            measured = "; ".join(f"{k} shifted D* by {lv.shift(k):+.1e}" for k in lv.shifted) or "no end flipped"
+            measured = "; ".join(f"{k} moved D* by {lv.shift(k):+.1e} (bracket [{lv.shifted[k][0]:.6g}, "
+                                 f"{lv.shifted[k][1]:.6g}])" for k in lv.shifted) or "no end flipped"
             return Verdict("converged", levels, err,
-                           f"bracket half-width {0.5 * w:.1e} + largest shift the checks show or could hide "
+                           f"bracket half-width {0.5 * w:.1e} + largest distance to a checked setting's D* "
                            f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
                            f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g} and "
                            f"imperfection {checked[2][1]:.2g}, measured on this case")
@@ -227,7 +258,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         # the refined settings' runs are known where they equal one check's settings
         match = [name for name, _, qq in checked if qq == q]
         seed = dict(known[match[0]]) if match else {}
-        guess = lv.dstar + max((lv.shift(k) for k in big), key=abs)
+        guess = lv.dstar + max((lv.shift(k) for k in big), key=abs)  # at or beyond the probe
         spread = min(0.1, max(4.0 * w / guess, 2e-3))
         p = q
     last = levels[-1]
@@ -235,15 +266,17 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
     n_push = sum(1 for a, b in zip(pushes, pushes[1:]) if b < a)
     trend = ", ".join(f"push {lv.protocol.push:.1e}: D* {lv.dstar:.6g}" for lv in levels)
     spread_d = max(lv.dstar for lv in levels) - min(lv.dstar for lv in levels)
-    err = spread_d + last.hidden() + 0.5 * (last.hi - last.lo)
-    if "push" in last.shifted and abs(last.shift("push")) > tol and n_push >= PUSH_DEPENDENT_AFTER:
+    beyond = max((abs(last.shift(k)) for k in last.shifted), default=0.0)
+    err = spread_d + beyond + 0.5 * (last.hi - last.lo)  # a measured spread, not a converged error
+    if "push" in last.shifted and last.big("push") and n_push >= PUSH_DEPENDENT_AFTER:
         return Verdict("push-dependent", levels, err,
                        f"PUSH-DEPENDENT: the switch kept moving as the push fell ({trend}; the next push / "
-                       f"{PUSH_FACTOR:g} moved it by {last.shift('push'):+.1e}); the model's D* here is the "
+                       f"{PUSH_FACTOR:g} moved it by more than {last.shift('push'):+.1e}); the model's D* here is the "
                        "push -> 0 limit, which these runs do not reach")
     return Verdict("not-converged", levels, err,
                    f"NOT CONVERGED after {len(levels)} settings: checks still move D* by more than {tol:g} ("
-                   + ", ".join(f"{k} {last.shift(k):+.1e}" for k in last.shifted) + "); D* by settings: "
+                   + ", ".join(f"{k} {'beyond ' if last.big(k) else ''}{last.shift(k):+.1e}" for k in last.shifted)
+                   + "); D* by settings: "
                    + "; ".join(f"{_describe(lv.protocol)}: {lv.dstar:.6g}" for lv in levels))
 
 

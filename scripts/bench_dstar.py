@@ -1,11 +1,12 @@
 #!/usr/bin/env python
 """Benchmark of `beadchain dstar`: D*, error, runs and wall time for N = 2, 4, 62.
 
-    python scripts/bench_dstar.py [--out results/bench] [--workers 2] [--tol 1e-4]
+    python scripts/bench_dstar.py [--out results/bench] [--workers 2] [--tol 1e-4] [--pair t,T ...]
 
 Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
-table.  Every search runs with the default protocol and fresh caches, --repeat times,
-one after the other in one process, and the median wall time is reported.
+table.  Every search runs with the default protocol (verified, as always) and fresh
+caches, --repeat times, one after the other in one process, and the median wall time is
+reported, with the machine's core count.
 """
 from __future__ import annotations
 
@@ -22,8 +23,7 @@ def main():
     ap.add_argument("--out", default="results/bench")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--tol", type=float, default=1e-4)
-    ap.add_argument("--t", type=float, default=0.026)
-    ap.add_argument("--T", type=float, default=0.072)
+    ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable) [default: 0.026,0.072]")
     ap.add_argument("--N", type=int, action="append", default=None)
     ap.add_argument("--protocol", default="dynamic", choices=("dynamic", "quasistatic"))
     ap.add_argument("--repeat", type=int, default=3, help="searches per N (fresh caches each); the median wall time is reported")
@@ -40,29 +40,33 @@ def main():
 
     from beadchain import approach
 
+    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.026,0.072"])]
     rows = []
     for N in Ns:
-        walls = []
-        for _ in range(args.repeat):
-            with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
-                os.environ["BEADCHAIN_CACHE"] = cache
-                approach._memo.clear()
-                res = find_dstar(args.t, args.T, N, tol=args.tol, workers=args.workers,
-                                 protocol=bc.Protocol(protocol=args.protocol), cache=None)
-            walls.append(res.wall_s)
-            print(f"N={N}: D*={res.dstar:.6f} +- {res.err:.1e}  runs={len(res.runs)}  wall={res.wall_s:.1f} s", flush=True)
-        rows.append(dict(N=N, dstar=res.dstar, err=res.err, lam=res.lam, runs=len(res.runs), rounds=res.rounds,
-                         wall_s=statistics.median(walls), wall_min=min(walls), wall_max=max(walls),
-                         goal_s=GOALS.get(N)))
+        for t, T in pairs:
+            walls = []
+            for _ in range(args.repeat):
+                with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
+                    os.environ["BEADCHAIN_CACHE"] = cache
+                    approach._memo.clear()
+                    res = find_dstar(t, T, N, tol=args.tol, workers=args.workers,
+                                     protocol=bc.Protocol(protocol=args.protocol), cache=None)
+                walls.append(res.wall_s)
+                print(f"N={N} ({t}, {T}): D*={res.dstar:.6f} +- {res.err:.1e} {res.status} runs={len(res.runs)} "
+                      f"wall={res.wall_s:.1f} s", flush=True)
+            rows.append(dict(N=N, t=t, T=T, dstar=res.dstar, err=res.err, status=res.status, lam=res.lam,
+                             runs=len(res.runs), rounds=res.rounds, wall_s=statistics.median(walls),
+                             wall_min=min(walls), wall_max=max(walls), goal_s=GOALS.get(N), cores=os.cpu_count()))
     with open(out / "bench_dstar.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    lines = [f"t = {args.t}, T = {args.T}, tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}", "",
-             "| N | D* | error (bracket + rate) | lambda | runs | rounds | median wall s (min-max) | goal s |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [f"tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}, {os.cpu_count()} cores, "
+             f"median of {args.repeat} fresh searches", "",
+             "| N | t | T | D* | err (measured) | status | runs | median wall s (min-max) | goal s |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['N']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['lam']:.4f} | {r['runs']} | {r['rounds']} | "
+        lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['status']} | {r['runs']} | "
                      f"{r['wall_s']:.1f} ({r['wall_min']:.1f}-{r['wall_max']:.1f}) | {r['goal_s']} |")
     (out / "bench_dstar.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -71,11 +75,12 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig, ax = plt.subplots(figsize=(max(5, 0.35 * len(rows) + 2), 4))
     x = range(len(rows))
-    ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured")
+    ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured (median)")
     ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal", alpha=0.5)
-    ax.set_xticks(list(x), [f"N = {r['N']}" for r in rows])
+    ax.set_xticks(list(x), [f"N={r['N']}\n({r['t']}, {r['T']})" for r in rows], fontsize=6, rotation=90)
+    ax.set_yscale("log")
     ax.set_ylabel("wall time of one D* search [s]")
     ax.set_title(f"beadchain dstar, {args.protocol}, {args.workers} workers")
     ax.legend()

@@ -55,11 +55,15 @@ def test_checks_catch_push_and_rate_and_the_result_brackets_the_limit():
     # the push was refined (2 x 3e-3 = 6e-3 is far outside a 1e-4 bracket), so was the rate
     assert final.protocol.push < 3e-3 and final.protocol.rate_factor < 0.08
     assert len(v.levels) >= 2 and v.levels[0].flipped
-    # every check is recorded, six per level (3 settings x 2 ends); where an end flipped at the
-    # last level, that check's own D* was searched and moved by less than the tolerance
-    assert all(len(lv.checks) == 6 for lv in v.levels)
+    # every check is recorded: six per level (3 settings x 2 ends) plus one probe per flipped
+    # setting; where an end flipped at the last level, the probe bracketed that check's D*
+    # within the tolerance of the mid-point
+    assert all(len(lv.checks) == 6 + len(lv.shifted) for lv in v.levels)
     assert set(final.shifted) == set(final.flipped)
-    assert all(abs(final.shift(k)) <= 1e-4 for k in final.shifted)
+    assert all(not final.big(k) and abs(final.shift(k)) <= 1e-4 for k in final.shifted)
+    for k, (lo, hi) in final.shifted.items():  # the probe's bracket holds the check's own switch
+        q = {n: qq for n, _, qq in variants(final.protocol, 1e-5)}[k]
+        assert lo < switch_of(q) <= hi
     assert {c.setting for c in v.checks} == {"push", "rate", "imperfection"}
     # err: half-width + the largest distance to a checked setting's D* (at least the half-width)
     assert v.err == pytest.approx(0.5 * (final.hi - final.lo) + final.hidden())

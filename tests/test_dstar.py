@@ -109,3 +109,17 @@ def test_search_result_reports_regime(tmp_path):
     res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl", verify=False)
     assert res.eps_b_thick > 0 and res.regime and res.status == "unchecked" and not res.checks
     assert res.clean == all(r["eps_contact"] > res.eps_b_thick for r in (res.lo_run, res.hi_run))
+
+
+def test_a_symmetric_run_riding_past_the_antisymmetric_instability_is_caught(tmp_path):
+    """N = 8, near-equal beams: an exactly mirror-symmetric run (imperfection 0) leaves the
+    symmetric branch late and brackets D* near 0.0706; the imperfection check at the final
+    bracket flips, the search turns the imperfection on and ends near 0.0691 (measured: the
+    symmetric and imperfect searches differ by 1.5e-3)."""
+    res = find_dstar(0.02, 0.03, 8, tol=2e-4, protocol=bc.Protocol(imperfection=0.0), cache=tmp_path / "r.jsonl")
+    first, last = res.levels[0], res.levels[-1]
+    assert first["protocol"]["imperfection"] == 0.0 and "imperfection" in first["flipped"]
+    assert last["protocol"]["imperfection"] > 0
+    assert first["dstar"] - res.dstar > 1e-3
+    assert res.status == "converged"
+    assert any(c["setting"] == "imperfection" and c["outcome"] != c["expected"] for c in res.checks)
