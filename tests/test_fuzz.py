@@ -63,12 +63,25 @@ def test_scene_and_protocol_validate_or_refuse(t, T, N, D, Ec, push, rate_factor
         assert num.dt > 0 and num.max_steps >= 1 and math.isfinite(num.rate)
 
 
+def _invoke(deadline, args):
+    deadline(30)
+    try:
+        return CliRunner().invoke(main, args)
+    finally:
+        deadline(0)
+
+
+def _with_flags(args, flags):
+    return args + [x for flag, v in flags if v is not None for x in (flag, v)]
+
+
 def _check(result):
     assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
     assert result.exit_code in (0, 2), (result.exit_code, result.output)
-    if result.exit_code == 2:
-        errors = [ln for ln in result.stderr.splitlines() if ln.strip()]
-        assert len(errors) == 1 and errors[0].startswith("Error"), result.stderr
+    if result.exit_code == 2:  # one error line, last; notes (e.g. workers capped) may precede it
+        lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+        assert lines and lines[-1].startswith("Error"), result.stderr
+        assert all(ln.startswith("note:") for ln in lines[:-1]), result.stderr
         assert "Traceback" not in result.stderr
 
 
@@ -80,14 +93,7 @@ def _check(result):
                                 text_numbers), max_size=3))
 def test_run_write_input_from_any_argument_strings(tmp_path_factory, deadline, t, T, N, D, extra):
     out = tmp_path_factory.mktemp("w")
-    args = ["run", "--t", t, "--T", T, "--N", N, "--D", D, "--write-input", str(out)]
-    for flag, value in extra:
-        args += [flag, value]
-    deadline(30)
-    try:
-        result = CliRunner().invoke(main, args)
-    finally:
-        deadline(0)
+    result = _invoke(deadline, _with_flags(["run", "--t", t, "--T", T, "--N", N, "--D", D, "--write-input", str(out)], extra))
     _check(result)
     if result.exit_code == 0:
         assert (out / "in.beadchain").exists() and (out / "beads.data").exists()
@@ -97,16 +103,7 @@ def test_run_write_input_from_any_argument_strings(tmp_path_factory, deadline, t
 @given(N=text_numbers, t=st.one_of(st.none(), text_numbers), T=st.one_of(st.none(), text_numbers),
        xi=st.one_of(st.none(), text_numbers))
 def test_theory_from_any_argument_strings(deadline, N, t, T, xi):
-    args = ["theory", "--N", N]
-    for flag, v in (("--t", t), ("--T", T), ("--xi", xi)):
-        if v is not None:
-            args += [flag, v]
-    deadline(30)
-    try:
-        result = CliRunner().invoke(main, args)
-    finally:
-        deadline(0)
-    _check(result)
+    _check(_invoke(deadline, _with_flags(["theory", "--N", N], (("--t", t), ("--T", T), ("--xi", xi)))))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -125,13 +122,6 @@ def test_dstar_flags_are_checked_before_any_run(deadline, tmp_path_factory, tol,
 
     monkeypatch.setattr(dstar, "converge", fake_converge)
     args = ["dstar", "--t", "0.026", "--T", "0.072", "--N", "2", "--tol", tol, "--no-cache"]
-    for flag, v in (("--guess", guess), ("--spread", spread), ("--workers", workers)):
-        if v is not None:
-            args += [flag, v]
-    deadline(30)
-    try:
-        result = CliRunner().invoke(main, args)
-    finally:
-        deadline(0)
+    result = _invoke(deadline, _with_flags(args, (("--guess", guess), ("--spread", spread), ("--workers", workers))))
     _check(result)
     assert result.exit_code == 2  # refused, or the stand-in's one-line error

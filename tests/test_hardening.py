@@ -125,12 +125,16 @@ def test_sweep_workers_and_tol_are_checked(tmp_path):
 
 
 # ---------------------------------------------------------------- 5. databases checked first
-def test_database_of_another_schema_is_refused_before_any_run(tmp_path):
-    db = tmp_path / "other.sqlite"
-    conn = sqlite3.connect(db)
-    conn.execute("CREATE TABLE results (a, b)")
+def sqlite_with(path, table_sql):
+    conn = sqlite3.connect(path)
+    conn.execute(table_sql)
     conn.commit()
     conn.close()
+    return path
+
+
+def test_database_of_another_schema_is_refused_before_any_run(tmp_path):
+    db = sqlite_with(tmp_path / "other.sqlite", "CREATE TABLE results (a, b)")
     before = db.read_bytes()
     start = time.perf_counter()
     r = cli("sweep", "--N", "2", "--grid", "t=0.02:0.02:1,T=0.04:0.04:1", "--db", db, "--no-progress")
@@ -148,11 +152,7 @@ def test_a_file_that_is_not_a_database(tmp_path, content):
 
 
 def test_database_with_foreign_tables_is_left_alone(tmp_path):
-    db = tmp_path / "mine.sqlite"
-    conn = sqlite3.connect(db)
-    conn.execute("CREATE TABLE experiments (x)")
-    conn.commit()
-    conn.close()
+    db = sqlite_with(tmp_path / "mine.sqlite", "CREATE TABLE experiments (x)")
     assert_one_line_error(cli("fit", "--db", db), "other tables")
 
 
