@@ -123,3 +123,15 @@ def test_a_symmetric_run_riding_past_the_antisymmetric_instability_is_caught(tmp
     assert first["dstar"] - res.dstar > 1e-3
     assert res.status == "converged"
     assert any(c["setting"] == "imperfection" and c["outcome"] != c["expected"] for c in res.checks)
+
+
+def test_a_push_too_large_is_caught_and_refined_n2(tmp_path):
+    """N = 2 at (0.026, 0.072): a push of 0.1 (the largest allowed) bends the beams so far
+    before contact that D* comes out 0.1237 instead of 0.1183 (measured: pushes 0.06 down to
+    3e-4 all give [0.11825, 0.11836]).  The push check flips an end, the push is refined, and
+    the search ends at the push-independent D*."""
+    res = find_dstar(0.026, 0.072, 2, tol=1e-3, protocol=bc.Protocol(push=0.1), cache=tmp_path / "r.jsonl")
+    first = res.levels[0]
+    assert "push" in first["flipped"] and first["dstar"] > 0.1225
+    assert res.protocol["push"] <= 0.01 and res.status == "converged"
+    assert abs(res.dstar - 0.1183) < 1e-3 + res.err
