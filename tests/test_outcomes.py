@@ -66,7 +66,8 @@ def test_cli_text_output(example_pair):
     assert "outcome      thin" in res.output and "limited by" in res.output
 
 
-@pytest.mark.parametrize("N,D", [(2, 0.10), (2, 0.14), (4, 0.10), (4, 0.14)])
+@pytest.mark.parametrize("N,D", [(2, 0.10), pytest.param(2, 0.14, marks=pytest.mark.slow), (4, 0.10),
+                                 pytest.param(4, 0.14, marks=pytest.mark.slow)])
 def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
     """Two protocols, one model: same outcome, contact and snap strains within 2%.
 

@@ -96,7 +96,9 @@ def test_many_processes_opening_a_new_database_at_once(tmp_path):
 def test_kill_minus_9_loses_no_finished_row(tmp_path):
     db = tmp_path / "r.sqlite"
     p = _writer(db, "k", 100000, 0.001)
-    time.sleep(2.0)
+    deadline = time.time() + 120  # wait for rows, not for a time: the kill comes mid-stream however loaded
+    while time.time() < deadline and not (db.exists() and len(read_rows(db)) >= 20):
+        time.sleep(0.05)
     p.send_signal(signal.SIGKILL)
     p.wait(30)
     rows = read_rows(db)
