@@ -74,49 +74,52 @@ def _rate_value(p: Protocol) -> Tuple[str, float]:
     return ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
 
 
-def _slower(p: Protocol) -> Protocol:
-    """``p`` with the rate after contact / RATE_FACTOR and the approach before it kept (the
-    approach path is shared; the snap, after contact, is where the rate matters)."""
-    if p.rate is not None:
-        return p.replace(rate=p.rate / RATE_FACTOR)
-    return p.replace(rate_factor=p.rate_factor / RATE_FACTOR,
-                     approach_rate_factor=p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor)
+def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
+    """``p`` with one setting moved one step toward the model's limit: push / PUSH_FACTOR; the
+    rate after contact / RATE_FACTOR with the approach before it kept (the approach path is
+    shared; the snap, after contact, is where the rate matters), or the quasi-static strain
+    step / RATE_FACTOR; the imperfection / IMPERFECTION_FACTOR, or the default one for a
+    symmetric run.  ``check_strain`` is the strain step ``p`` resolves to (scene-dependent)."""
+    if setting == "push":
+        return p.replace(push=p.push / PUSH_FACTOR)
+    if setting == "rate":
+        if p.protocol == "quasistatic":
+            return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR)
+        if p.rate is not None:
+            return p.replace(rate=p.rate / RATE_FACTOR)
+        return p.replace(rate_factor=p.rate_factor / RATE_FACTOR,
+                         approach_rate_factor=p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor)
+    return p.replace(imperfection=p.imperfection / IMPERFECTION_FACTOR if p.imperfection > 0 else DEFAULT_IMPERFECTION)
 
 
 def variants(p: Protocol, check_strain: float) -> List[Tuple[str, float, Protocol]]:
-    """The checked settings of protocol ``p``: (setting, value, protocol), one per CHECKS entry.
-
-    ``check_strain`` is the quasi-static strain step that ``p`` resolves to (its default
-    depends on the scene)."""
-    out = [("push", p.push / PUSH_FACTOR, p.replace(push=p.push / PUSH_FACTOR))]
-    if p.protocol == "quasistatic":
-        step = (p.check_strain or check_strain) / RATE_FACTOR
-        out.append(("rate", step, p.replace(check_strain=step)))
-    else:
-        out.append(("rate", _rate_value(p)[1] / RATE_FACTOR, _slower(p)))
-    imp = p.imperfection / IMPERFECTION_FACTOR if p.imperfection > 0 else DEFAULT_IMPERFECTION
-    out.append(("imperfection", imp, p.replace(imperfection=imp)))
+    """The checked settings of protocol ``p``: (setting, value, protocol), one per CHECKS entry;
+    the value is the moved setting's (rate: rate_factor, or rate if explicit; quasi-static:
+    check_strain)."""
+    out = []
+    for name in CHECKS:
+        q = _moved(p, name, check_strain)
+        key = {"push": "push", "imperfection": "imperfection"}.get(name) or _rate_value(q)[0]
+        out.append((name, getattr(q, key), q))
     return out
 
 
 def refine(p: Protocol, flipped: Sequence[str], check_strain: float) -> Protocol:
-    """The settings to continue the search with, given the checks whose ends flipped."""
-    changes: Dict[str, float] = {}
+    """The settings to continue the search with, given the checks whose ends flipped.
+
+    A flipped imperfection check moves the imperfection where the run had none or is
+    quasi-static; in dynamics it means the departure from the symmetric branch is delayed,
+    so it slows the rate instead."""
+    moves = []
     if "push" in flipped:
-        changes["push"] = p.push / PUSH_FACTOR
-    slower = "rate" in flipped or ("imperfection" in flipped and p.protocol != "quasistatic" and p.imperfection > 0)
-    if slower:
-        if p.protocol == "quasistatic":
-            changes["check_strain"] = (p.check_strain or check_strain) / RATE_FACTOR
-        else:
-            q = _slower(p)
-            changes.update(rate=q.rate, rate_factor=q.rate_factor, approach_rate_factor=q.approach_rate_factor)
-    if "imperfection" in flipped:
-        if p.imperfection == 0:  # a symmetric run left its branch late: seed the antisymmetric modes
-            changes["imperfection"] = DEFAULT_IMPERFECTION
-        elif p.protocol == "quasistatic":
-            changes["imperfection"] = p.imperfection / IMPERFECTION_FACTOR
-    return p.replace(**changes)
+        moves.append("push")
+    if "rate" in flipped or ("imperfection" in flipped and p.protocol != "quasistatic" and p.imperfection > 0):
+        moves.append("rate")
+    if "imperfection" in flipped and (p.imperfection == 0 or p.protocol == "quasistatic"):
+        moves.append("imperfection")
+    for setting in moves:
+        p = _moved(p, setting, check_strain)
+    return p
 
 
 @dataclass
@@ -185,7 +188,7 @@ class Verdict:
         return [c for lv in self.levels for c in lv.checks]
 
 
-SearchFn = Callable[[Protocol, float, float, Dict[float, dict]], Tuple[float, float, Dict[float, dict]]]
+SearchFn = Callable[[Protocol, float, float, Dict[float, dict]], Tuple[float, float]]
 RunFn = Callable[[Sequence[Tuple[Protocol, float]]], List[dict]]
 
 
@@ -196,15 +199,14 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
     and search again while a shift exceeds ``tol``.
 
     ``search(protocol, guess, spread, seed)`` returns a bracket (lo thick, hi thin) at those
-    settings and its runs (distance -> result), starting from the runs in ``seed`` when there
-    are any;
+    settings, starting from the runs in ``seed`` (distance -> result) when there are any;
     ``run([(protocol, D), ...])`` runs scenes (several at once) and returns their results.
     """
     levels: List[Level] = []
     seed: Dict[float, dict] = {}
     p = protocol
     for level in range(max_levels):
-        lo, hi, _ = search(p, guess, spread, seed)
+        lo, hi = search(p, guess, spread, seed)
         lv = Level(p, lo, hi)
         levels.append(lv)
         w = hi - lo
@@ -232,14 +234,13 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             if lo_held == hi_held:  # both ends flipped: not one shift of the switch; refine
                 lv.shifted[name] = (None, lv.dstar) if known[name][lo]["outcome"] == "thin" else (lv.dstar, None)
                 continue
-            probes.append((name, q, lv.dstar + tol if lo_held else lv.dstar - tol, lo_held))
+            probes.append((name, value, q, lv.dstar + tol if lo_held else lv.dstar - tol, lo_held))
         if probes:
             if progress is not None:
-                progress(dict(phase="probe of " + ", ".join(n for n, _, _, _ in probes), level=level, lo=lo, hi=hi))
-            for (name, q, P, up), r in zip(probes, run([(q, P) for _, q, P, _ in probes])):
+                progress(dict(phase="probe of " + ", ".join(pr[0] for pr in probes), level=level, lo=lo, hi=hi))
+            for (name, value, q, P, up), r in zip(probes, run([(q, P) for _, _, q, P, _ in probes])):
                 known[name][float(P)] = r
-                lv.checks.append(Check(name, float(dict((n, v) for n, v, _ in checked)[name]), float(P),
-                                       "thin" if up else "thick", r["outcome"], level))
+                lv.checks.append(Check(name, float(value), float(P), "thin" if up else "thick", r["outcome"], level))
                 if up:  # D*_q above hi: bracketed by (hi, P) if P is thin
                     lv.shifted[name] = (hi, P) if r["outcome"] == "thin" else (P, None)
                 else:  # D*_q below lo: bracketed by (P, lo) if P is thick

@@ -163,8 +163,7 @@ def find_dstar(t, T: Optional[float] = None, N: Optional[int] = None, tol: float
                             progress=progress)
         searcher.seed(seed)
         searchers.append(searcher)
-        lo, hi = searcher.search(g, s, min_step=s)
-        return lo, hi, dict(searcher.runs)
+        return searcher.search(g, s, min_step=s)
 
     from .numerics import resolve
 

@@ -36,8 +36,7 @@ def harness(**kw):
     def search(p, guess, spread, seed):
         s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
         s.seed(seed)
-        lo, hi = s.search(guess, spread, min_step=spread)
-        return lo, hi, dict(s.runs)
+        return s.search(guess, spread, min_step=spread)
 
     return search, run, calls
 
