@@ -54,6 +54,8 @@ def main():
     ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable); default: the regime set")
     ap.add_argument("--only-default", action="store_true", help="skip the converged reference")
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--fill-refs", action="store_true",
+                    help="only compute the converged reference of rows (of --N / --pair) that have a default but none")
     args = ap.parse_args()
 
     import beadchain as bc
@@ -69,7 +71,16 @@ def main():
                 done[(int(r["N"]), float(r["t"]), float(r["T"]))] = r
     pairs = [tuple(float(v) for v in p.split(",")) for p in args.pair] if args.pair else PAIRS
     Ns = args.N or [2, 4, 62]
-    if not args.report_only:
+    if args.fill_refs:
+        for N in Ns:
+            for t, T in pairs:
+                row = done.get((N, t, T))
+                if row is None or row.get("dstar") in (None, "") or row.get("ref_dstar") not in (None, ""):
+                    continue
+                row.update(reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers))
+                print(json.dumps(row), flush=True)
+                rewrite(csv_path, done)
+    elif not args.report_only:
         for N in Ns:
             for t, T in pairs:
                 if (N, t, T) in done:
@@ -84,17 +95,7 @@ def main():
                     row.update(status="error: " + " ".join(str(exc).split())[:200])
                 print(json.dumps(row), flush=True)
                 if not args.only_default and "dstar" in row:
-                    p0 = bc.Protocol()
-                    slow = p0.replace(push=p0.push / 10, rate_factor=p0.rate_factor / 4)
-                    try:
-                        r = search(t, T, N, slow, 5e-5, args.workers)
-                        row.update(ref_dstar=r.dstar, ref_err=r.err, ref_status=r.status, ref_lo=r.lo, ref_hi=r.hi,
-                                   ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1))
-                        diff = row["dstar"] - r.dstar
-                        row.update(diff=diff, **{"within_1e-4": int(abs(diff) <= 1e-4),
-                                                 "within_err": int(abs(diff) <= row["err"])})
-                    except BeadchainError as exc:
-                        row.update(ref_status="error: " + " ".join(str(exc).split())[:200])
+                    row.update(reference(t, T, N, row["dstar"], row["err"], args.workers))
                     print(json.dumps(row), flush=True)
                 new = not csv_path.exists()
                 with open(csv_path, "a", newline="") as fh:
@@ -104,6 +105,34 @@ def main():
                     w.writerow(row)
                 done[(N, t, T)] = row
     write_report(csv_path, out / "regimes.md")
+
+
+def reference(t, T, N, dstar, err, workers) -> dict:
+    """The slow converged search of a pair, and how the default (dstar, err) compares with it."""
+    import beadchain as bc
+    from beadchain.errors import BeadchainError
+
+    p0 = bc.Protocol()
+    slow = p0.replace(push=p0.push / 10, rate_factor=p0.rate_factor / 4)
+    try:
+        r = search(t, T, N, slow, 5e-5, workers)
+    except BeadchainError as exc:
+        return dict(ref_status="error: " + " ".join(str(exc).split())[:200])
+    diff = dstar - r.dstar
+    return dict(ref_dstar=r.dstar, ref_err=r.err, ref_status=r.status, ref_lo=r.lo, ref_hi=r.hi,
+                ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1), diff=diff,
+                **{"within_1e-4": int(abs(diff) <= 1e-4), "within_err": int(abs(diff) <= err)})
+
+
+def rewrite(csv_path: Path, rows: dict):
+    """The whole CSV again (atomically), after a row was completed in place."""
+    tmp = csv_path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=FIELDS)
+        w.writeheader()
+        for row in rows.values():
+            w.writerow({k: row.get(k) for k in FIELDS})
+    os.replace(tmp, csv_path)
 
 
 def _f(v, fmt):
