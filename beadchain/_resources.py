@@ -45,8 +45,9 @@ def cache_dir() -> Path:
 
 # the modules that decide what a run gives: the model's constants, the numerics, the input
 # writer, the engine drivers and the outcome rule (not the search, the CLI or the plots)
-ENGINE_MODULES = ("model.py", "theory.py", "scene.py", "numerics.py", "inputs.py", "runner.py", "quasistatic.py",
-                  "approach.py", "outcome.py", "result.py", "_lammps.py")
+ENGINE_MODULES = ("model/energy.py", "model/theory.py", "model/scene.py", "model/outcome.py",
+                  "engine/numerics.py", "engine/inputs.py", "engine/runner.py", "engine/dynamic.py",
+                  "engine/quasistatic.py", "engine/approach.py", "engine/result.py", "engine/lammps.py")
 
 
 @lru_cache(maxsize=1)
@@ -55,14 +56,14 @@ def code_fingerprint() -> str:
     templates, the engine's source (ENGINE_MODULES: model constants, numerics, the input
     writer, the drivers and the outcome rule) and the LAMMPS version.  Cache keys carry it, so
     a change in any of them misses the cache instead of silently reusing old runs."""
-    from ._lammps import lammps_version
+    from .engine.lammps import lammps_version
 
     h = hashlib.sha256()
     templates = package_dir("beadchain.lammps_templates", "lammps_templates", "scene.in.j2")
     code = Path(__file__).resolve().parent
     files = sorted(templates.glob("*.j2")) + [code / name for name in ENGINE_MODULES]
     for path in files:
-        h.update(path.name.encode())
+        h.update(str(path.relative_to(path.parent.parent) if path.suffix == ".py" else path.name).encode())
         h.update(path.read_bytes())
     h.update(lammps_version().encode())
     return h.hexdigest()[:20]

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import click
 
-from . import __version__, theory
+from . import __version__
+from .model import theory
 from .errors import BeadchainError
-from .scene import PROTOCOLS, Protocol, Scene
+from .model.scene import PROTOCOLS, Protocol, Scene
 
 
 def _fmt(x) -> str:
@@ -148,8 +149,8 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     contact strain eps_c, the snapping strain eps_s, the steps, the timestep
     (and which mode limits it) and the wall time.
     """
-    from .inputs import write_inputs
-    from .runner import LammpsRunner
+    from .engine.inputs import write_inputs
+    from .engine.runner import LammpsRunner
 
     try:
         scene = build_scene(kw)
@@ -164,7 +165,7 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
             return
         if progress is None:
             progress = sys.stderr.isatty()
-        from .numerics import resolve
+        from .engine.numerics import resolve
 
         num = resolve(scene)
         if num.est_seconds > 10 and scene.protocol.protocol == "dynamic":
@@ -209,9 +210,9 @@ def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json
     reported as push-dependent; cases without a clean thick->thin switch are errors, never
     turned into a number.
     """
-    from .approach import disk_cache
-    from .dstar import default_cache_path, find_dstar
-    from .search import cap_workers
+    from .engine.approach import disk_cache
+    from .search.dstar import default_cache_path, find_dstar
+    from .search.bisect import cap_workers
 
     try:
         scene = build_scene(kw, D=kw["t"] + kw["T"])
@@ -269,7 +270,7 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
     cluster: a local one with one single-threaded worker per core, or --scheduler.
     A killed sweep loses no finished task; rerun the same command to continue.
     """
-    from .sweep import make_tasks, parse_grid, read_pairs, run_sweep
+    from .study.sweep import make_tasks, parse_grid, read_pairs, run_sweep
 
     try:
         if (pairs_file is None) == (grid is None):
@@ -296,8 +297,8 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
 def fit_cmd(db_path, max_sum, out_dir, include_unclean, as_json):
     """lambda_N from D* = lambda (t + T), least squares through the origin over t + T < --max-sum,
     with its standard error and the scatter of D*/(t+T), beside the paper's values."""
-    from .plots import lambda_figures
-    from .sweep import fit_db, paper_reference, read_rows
+    from .analysis.plots import lambda_figures
+    from .study.sweep import fit_db, paper_reference, read_rows
 
     try:
         fits = fit_db(db_path, max_sum, include_unclean)
@@ -330,7 +331,7 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
     """Read a trajectory written by `beadchain run --dump PATH` (with MDAnalysis), re-derive
     the outcome, eps_c and eps_s from it, classify the snap shape, and draw the beam shapes,
     the centre nodes and the mean deflections against strain, and an animation."""
-    from .inspect import Trajectory
+    from .analysis.trajectory import Trajectory
 
     try:
         traj = Trajectory(path)  # checks the dump (complete frames) and its sidecar against each other
@@ -362,10 +363,10 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
 def pitchfork_cmd(dstar_value, tol, delta, out_dir, **kw):
     """Runs at D*(1 -+ delta) and plots the mean position <x> = (x_1 + x_2)/2 of the two
     centre nodes against strain: tracking each other, then branching (paper's Fig. 5c)."""
-    from .dstar import default_cache_path, find_dstar
-    from .inspect import Trajectory
-    from .plots import pitchfork_figure
-    from .runner import LammpsRunner
+    from .search.dstar import default_cache_path, find_dstar
+    from .analysis.trajectory import Trajectory
+    from .analysis.plots import pitchfork_figure
+    from .engine.runner import LammpsRunner
 
     try:
         scene = build_scene(kw, D=kw["t"] + kw["T"])
@@ -402,7 +403,7 @@ def theory_cmd(N, t, T, xi_value, as_json):
     both from the closed form and, independently, from the discriminant 4p^3 + 27q^2 of the
     pair's quartic energy (the pitchfork p = q = 0, solved numerically)."""
     from .errors import ParameterError
-    from .scene import N_MAX
+    from .model.scene import N_MAX
 
     if not 2 <= N <= N_MAX:
         _fail(ParameterError("N", N, f"must be an integer in [2, {N_MAX}]"))

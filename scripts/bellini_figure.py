@@ -5,7 +5,7 @@
 
 Reads the N = 2 rows of a sweep database (scripts/reproduce_paper.py writes one), and adds
 the leading-order prediction of the discrete chain's own xi_2 (= 1 for MODEL.md's
-constants, so 1.2071), computed by beadchain.theory both from the closed form and from the
+constants, so 1.2071), computed by beadchain.model.theory both from the closed form and from the
 discriminant of the pair's quartic energy; the paper's lambda_2 = 1.1542 is drawn for
 comparison.  Writes bellini_n2.png and bellini_n2.md.
 """
@@ -22,9 +22,9 @@ def main():
     args = ap.parse_args()
     import numpy as np
 
-    from beadchain import theory
-    from beadchain.plots import _plt
-    from beadchain.sweep import paper_reference, read_rows
+    from beadchain.model import theory
+    from beadchain.analysis.plots import _plt
+    from beadchain.study.sweep import paper_reference, read_rows
 
     rows = sorted((r for r in read_rows(args.db) if r["N"] == 2 and r["status"] == "ok"), key=lambda r: r["t"] + r["T"])
     out = Path(args.out or Path(args.db).parent)

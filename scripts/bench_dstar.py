@@ -31,14 +31,14 @@ def main():
     Ns = args.N or [2, 4, 62]
 
     import beadchain as bc
-    from beadchain.dstar import find_dstar
+    from beadchain.search.dstar import find_dstar
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     import statistics
     import tempfile
 
-    from beadchain import approach
+    from beadchain.engine import approach
 
     pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.026,0.072"])]
     rows = []

@@ -37,7 +37,7 @@ FIELDS = ["t", "T", "N", "protocol", "knob", "value", "dstar", "lo", "hi", "runs
 
 def settings(t, N):
     """(protocol, knob, value, Protocol kwargs, Ec) for every row of the study."""
-    from beadchain import theory
+    from beadchain.model import theory
 
     eb = theory.buckling_strain(t, N)
     yield ("dynamic", "default", 0, {}, 1e4)
@@ -81,7 +81,7 @@ def main():
             done.add((float(r["t"]), float(r["T"]), int(r["N"]), r["protocol"], r["knob"], float(r["value"])))
     if not args.report_only:
         import beadchain as bc
-        from beadchain.dstar import find_dstar
+        from beadchain.search.dstar import find_dstar
         from beadchain.errors import BeadchainError
 
         new = not csv_path.exists()

@@ -37,8 +37,8 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
 
 
 def search(t, T, N, protocol, tol, workers):
-    from beadchain import approach
-    from beadchain.dstar import find_dstar
+    from beadchain.engine import approach
+    from beadchain.search.dstar import find_dstar
 
     with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
         os.environ["BEADCHAIN_CACHE"] = cache

@@ -31,8 +31,8 @@ def main():
     args = ap.parse_args()
 
     import beadchain as bc
-    from beadchain.plots import lambda_figures
-    from beadchain.sweep import fit_db, make_tasks, paper_reference, read_rows, run_sweep
+    from beadchain.analysis.plots import lambda_figures
+    from beadchain.study.sweep import fit_db, make_tasks, paper_reference, read_rows, run_sweep
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

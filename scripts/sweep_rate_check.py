@@ -37,7 +37,7 @@ def main():
     if args.report_only:
         return report(Path(args.out).with_suffix(".jsonl"), Path(args.out).with_suffix(".md"))
     import beadchain as bc
-    from beadchain.dstar import find_dstar
+    from beadchain.search.dstar import find_dstar
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -110,7 +110,7 @@ def report(jsonl: Path, md: Path):
                      f"{np.median([r['shift'] for r in sub]):+.1e} | {worst['shift']:+.1e} ({worst['t']:g}, {worst['T']:g}) | {np.median([r['err_sweep'] for r in sub]):.1e} | "
                      f"{sum(r['wall_s'] for r in sub):.0f} |")
     from beadchain import Protocol
-    from beadchain.sweep import fit_lambda
+    from beadchain.study.sweep import fit_lambda
 
     r0 = Protocol().rate_factor  # the sweep ran at the default rate
     lines += ["", f"lambda over the clean pairs (through the origin, as `beadchain fit`), from the sweep's D* "

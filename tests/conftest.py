@@ -23,7 +23,7 @@ def example_pair():
 
 def kink(N: int, x0: float, node: int, phi: float) -> np.ndarray:
     """A straight chain with one turning angle phi at node j = node (beads -1..N+1)."""
-    from beadchain.model import chain_positions
+    from beadchain.model.energy import chain_positions
 
     r = chain_positions(N, x0)
     k = node + 1

@@ -2,7 +2,7 @@
 import pytest
 
 import beadchain as bc
-from beadchain.runner import LammpsRunner
+from beadchain.engine.runner import LammpsRunner
 
 DYNAMIC = dict(rate_factor=0.16)
 QUASISTATIC = dict(protocol="quasistatic", check_strain=4e-5)

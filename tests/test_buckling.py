@@ -16,9 +16,9 @@ import pytest
 import scipy.optimize
 
 import beadchain as bc
-from beadchain import theory
-from beadchain.numerics import resolve
-from beadchain.quasistatic import QuasiStaticDriver
+from beadchain.model import theory
+from beadchain.engine.numerics import resolve
+from beadchain.engine.quasistatic import QuasiStaticDriver
 
 
 def test_xi2_is_exactly_one():

@@ -5,14 +5,15 @@ import shutil
 import pytest
 
 import beadchain as bc
-from beadchain import _resources, approach
-from beadchain.runcache import RunCache
+from beadchain import _resources
+from beadchain.engine import approach
+from beadchain.search.runcache import RunCache
 
 
 @pytest.fixture
 def templates_copy(tmp_path, monkeypatch):
     """The package's templates and engine sources copied, so that a test may edit them."""
-    from beadchain.inputs import template_dir
+    from beadchain.engine.inputs import template_dir
 
     tdir = tmp_path / "templates"
     shutil.copytree(template_dir(), tdir)
@@ -42,7 +43,7 @@ def test_a_model_constant_or_lammps_version_change_misses_the_cache(tmp_path, mo
     engine = tmp_path / "engine"
     code = _resources.Path(_resources.__file__).resolve().parent
     shutil.copytree(code, engine / "beadchain")
-    model = engine / "beadchain" / "model.py"
+    model = engine / "beadchain" / "model" / "energy.py"
     model.write_text(model.read_text().replace("return self.tau**3 / (12.0 * self.l)", "return self.tau**3 / (12.1 * self.l)"))
     monkeypatch.setattr(_resources, "__file__", str(engine / "beadchain" / "_resources.py"))
     try:
@@ -50,7 +51,7 @@ def test_a_model_constant_or_lammps_version_change_misses_the_cache(tmp_path, mo
         monkeypatch.setattr(_resources, "__file__", str(code / "_resources.py"))
         _resources.code_fingerprint.cache_clear()
         assert RunCache(tmp_path / "runs.jsonl").get(scene) == dict(outcome="thick")
-        import beadchain._lammps as lm
+        import beadchain.engine.lammps as lm
 
         monkeypatch.setattr(lm, "lammps_version", lambda: "1999.1.1")
         _resources.code_fingerprint.cache_clear()

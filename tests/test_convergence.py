@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from beadchain.convergence import converge, refine, variants
-from beadchain.scene import DEFAULT_IMPERFECTION, Protocol
-from beadchain.search import Searcher
+from beadchain.search.convergence import converge, refine, variants
+from beadchain.model.scene import DEFAULT_IMPERFECTION, Protocol
+from beadchain.search.bisect import Searcher
 
 DMIN = 0.0251
 

@@ -2,7 +2,7 @@
 import pytest
 
 import beadchain as bc
-from beadchain.dstar import Searcher, find_dstar
+from beadchain.search.dstar import Searcher, find_dstar
 from beadchain.errors import SearchError
 
 

@@ -1,11 +1,11 @@
-"""LAMMPS forces of the rendered input against MODEL.md's formulas (beadchain.model)."""
+"""LAMMPS forces of the rendered input against MODEL.md's formulas (beadchain.model.energy)."""
 import numpy as np
 import pytest
 
 import beadchain as bc
-from beadchain.model import (BeamConstants, bending_force_single, chain_energy_forces, chain_positions,
+from beadchain.model.energy import (BeamConstants, bending_force_single, chain_energy_forces, chain_positions,
                              contact_energy_forces, contact_stiffness)
-from beadchain.runner import lammps_forces
+from beadchain.engine.runner import lammps_forces
 
 from conftest import kink
 
@@ -84,7 +84,7 @@ def test_table_lookup_stays_inside_at_180_degrees():
     """A straight triplet (theta = pi exactly) must not read past LAMMPS's angle table."""
     import math
 
-    from beadchain.inputs import TABLE_POINTS
+    from beadchain.engine.inputs import TABLE_POINTS
 
     n = TABLE_POINTS
     invdelta = 1.0 / (math.pi / (n - 1))
@@ -100,7 +100,7 @@ def test_imperfection_force_is_odd_in_y_and_of_the_stated_size(N):
     """Straight unstrained beams far apart feel no force but the imperfection's:
     f_x = imperfection * F_1(tau) * 2 y on every free node (F_1: the uniform force per node that
     bends the beam by tau), zero on the clamp pairs, nothing along y."""
-    from beadchain import theory
+    from beadchain.model import theory
 
     imp = 3e-4
     s = bc.Scene(0.02, 0.05, N, 0.5, protocol=bc.Protocol(imperfection=imp))

@@ -53,7 +53,7 @@ def test_scene_and_protocol_validate_or_refuse(t, T, N, D, Ec, push, rate_factor
     assert 0 < s.t < s.T < 0.5 and 2 <= s.N <= 2000 and s.D > 0.5 * (s.t + s.T)
     assert all(math.isfinite(v) for v in (s.t, s.T, s.D, s.Ec, p.push, p.rate_factor, p.imperfection))
     if s.N <= 300:
-        from beadchain.numerics import resolve
+        from beadchain.engine.numerics import resolve
 
         try:
             num = resolve(s)  # a valid scene resolves to finite numerics, or names what is too slow
@@ -112,7 +112,7 @@ def test_theory_from_any_argument_strings(deadline, N, t, T, xi):
 def test_dstar_flags_are_checked_before_any_run(deadline, tmp_path_factory, tol, guess, spread, workers, monkeypatch):
     """Every dstar flag value is either refused at once or accepted; the search itself is
     replaced by a stand-in here, so that this test only sees the checking of its inputs."""
-    import beadchain.dstar as dstar
+    import beadchain.search.dstar as dstar
 
     calls = []
 

@@ -64,7 +64,7 @@ def test_temporary_folder_with_spaces(tmp_path, monkeypatch):
 
 
 def test_a_quote_in_a_run_folder_is_refused_with_its_reason(tmp_path):
-    from beadchain.runner import LammpsRunner
+    from beadchain.engine.runner import LammpsRunner
 
     folder = tmp_path / "it's"
     with pytest.raises(bc.ParameterError, match="quotes"):
@@ -84,7 +84,7 @@ def test_search_that_never_meets_contact_ends(tmp_path):
 
 
 def test_rounds_count_even_without_new_points():
-    from beadchain.search import Searcher
+    from beadchain.search.bisect import Searcher
     from beadchain.errors import SearchError
 
     s = Searcher(lambda Ds: [dict(outcome="thick") for _ in Ds], dmin=0.05, tol=1e-4, max_rounds=5)
@@ -101,7 +101,7 @@ def test_step_budget_is_an_error_naming_its_flag(tmp_path, monkeypatch):
 
 
 def test_step_budget_does_not_mark_the_approach_complete(tmp_path, monkeypatch):
-    from beadchain.approach import compute_approach
+    from beadchain.engine.approach import compute_approach
 
     s = bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(max_steps=100000))
     assert not compute_approach(s).complete
@@ -109,7 +109,7 @@ def test_step_budget_does_not_mark_the_approach_complete(tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------- 4. workers and tolerances
 def test_workers_are_capped_to_the_cores(tmp_path):
-    from beadchain.search import cap_workers
+    from beadchain.search.bisect import cap_workers
 
     notes = []
     assert cap_workers(1000, notes.append) == (os.cpu_count() or 1) and "cores" in notes[0]
@@ -209,7 +209,7 @@ def test_inspect_with_a_bad_sidecar(dumped, tmp_path):
 
 # ---------------------------------------------------------------- 7-8. caches and CSV files
 def test_junk_and_cut_lines_in_the_run_cache(tmp_path):
-    from beadchain.runcache import RunCache
+    from beadchain.search.runcache import RunCache
 
     path = tmp_path / "runs.jsonl"
     s1, s2 = bc.Scene(0.026, 0.072, 2, 0.10), bc.Scene(0.026, 0.072, 2, 0.11)
@@ -225,7 +225,7 @@ def test_junk_and_cut_lines_in_the_run_cache(tmp_path):
 
 
 def test_a_truncated_approach_file_heals(tmp_path, monkeypatch):
-    from beadchain import approach
+    from beadchain.engine import approach
 
     monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
     s = bc.Scene(0.026, 0.072, 2, 0.10)
@@ -250,7 +250,7 @@ def test_bad_pairs_csv(tmp_path, content):
 
 
 def test_duplicate_csv_rows_are_one_task(tmp_path):
-    from beadchain.sweep import read_pairs
+    from beadchain.study.sweep import read_pairs
 
     p = tmp_path / "pairs.csv"
     p.write_text("t,T\n0.02,0.04\n0.02,0.04\n0.03,0.05\n")
@@ -291,16 +291,16 @@ def test_absurd_values_name_their_parameter(args, word):
 
 
 def test_bond_atoms_missing_gets_its_hint():
-    from beadchain.runner import _explain
-    from beadchain.numerics import resolve
+    from beadchain.engine.dynamic import DynamicDriver
+    from beadchain.engine.numerics import resolve
 
     s = bc.Scene(0.026, 0.072, 2, 0.1)
-    msg = str(_explain(RuntimeError("ERROR: Bond atoms 8 9 missing on proc 0 at step 120"), s, resolve(s)))
+    msg = str(DynamicDriver.explain(RuntimeError("ERROR: Bond atoms 8 9 missing on proc 0 at step 120"), s, resolve(s)))
     assert "timestep" in msg and "dt-factor" in msg
 
 
 def test_fit_with_one_pair_per_N(tmp_path):
-    from beadchain.sweep import connect, write_row
+    from beadchain.study.sweep import connect, write_row
 
     db = tmp_path / "r.sqlite"
     conn = connect(db)

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 import beadchain as bc
 from beadchain.cli import main
-from beadchain.inputs import render
+from beadchain.engine.inputs import render
 
 
 def _texts(**kw):
@@ -87,7 +87,7 @@ def test_rate_after_contact_switches_once_and_keeps_the_strain_continuous():
 @pytest.mark.parametrize("D,state", [(0.10, "1"), (0.14, "2")])
 def test_written_input_with_a_slower_rate_after_contact_runs_in_plain_lmp(tmp_path, D, state):
     s = bc.Scene(0.026, 0.072, 2, D, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08))
-    from beadchain.inputs import write_inputs
+    from beadchain.engine.inputs import write_inputs
 
     write_inputs(s, tmp_path, standalone=True)
     out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
@@ -105,7 +105,7 @@ def test_quasistatic_input_runs_in_plain_lmp(tmp_path, N, D, state):
     """The standalone quasi-static input is a loop of displacement and minimisation in LAMMPS's
     own language and prints the outcome line; it agrees with the Python driver."""
     s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(protocol="quasistatic"))
-    from beadchain.inputs import write_inputs
+    from beadchain.engine.inputs import write_inputs
 
     write_inputs(s, tmp_path, standalone=True)
     text = (tmp_path / "in.beadchain").read_text()

@@ -6,8 +6,8 @@ from click.testing import CliRunner
 
 import beadchain as bc
 from beadchain.cli import main
-from beadchain.inspect import Trajectory, load_positions
-from beadchain import theory
+from beadchain.analysis.trajectory import Trajectory, load_positions
+from beadchain.model import theory
 
 
 @pytest.fixture(scope="module")

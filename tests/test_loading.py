@@ -6,13 +6,13 @@ import sys
 
 import pytest
 
-from beadchain import _lammps
+from beadchain.engine import lammps as _lammps
 from beadchain.errors import LammpsUnavailableError
 
 
 def test_instance_in_fresh_process_without_ld_library_path():
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    code = "from beadchain._lammps import new_instance; l = new_instance(); print(l.version()); l.close()"
+    code = "from beadchain.engine.lammps import new_instance; l = new_instance(); print(l.version()); l.close()"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout.strip()) > 20200000

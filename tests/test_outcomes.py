@@ -6,7 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 import beadchain as bc
-from beadchain import theory
+from beadchain.model import theory
 from beadchain.cli import main
 
 

@@ -76,7 +76,7 @@ def test_stability_matrix(c):
 
 
 def test_stiff_contact_timestep_and_cost_reported():
-    from beadchain.numerics import resolve
+    from beadchain.engine.numerics import resolve
 
     soft = resolve(bc.Scene(0.026, 0.072, 62, 0.15, Ec=1e4))
     stiff = resolve(bc.Scene(0.026, 0.072, 62, 0.15, Ec=1e8))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import beadchain as bc
-from beadchain.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, write_row
+from beadchain.study.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, write_row
 
 PAIRS = [(0.02, 0.04), (0.02, 0.05), (0.03, 0.04), (0.03, 0.05)]
 
@@ -44,7 +44,7 @@ def test_fit_on_synthetic_data_recovers_lambda():
 WRITER = r"""
 import sys, time
 sys.path.insert(0, {root!r})
-from beadchain.sweep import connect, write_row
+from beadchain.study.sweep import connect, write_row
 conn = connect({db!r})
 for i in range({n}):
     write_row(conn, dict(task_key="{tag}-%d" % i, t=0.02, T=0.04, N=2, Ec=1e4, tol=1e-4, protocol="{{}}",

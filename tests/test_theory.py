@@ -4,7 +4,7 @@ import math
 import pytest
 from click.testing import CliRunner
 
-from beadchain import theory
+from beadchain.model import theory
 from beadchain.cli import main
 
 
@@ -32,7 +32,7 @@ def test_discriminant_sign_counts_equilibria():
 
 def test_quartic_matches_model_energy_for_n2():
     """The reduced energy 2 tau [u^4 + (tau^2 - eps) u^2] is MODEL.md's N = 2 energy to leading order."""
-    from beadchain.model import BeamConstants, chain_energy_forces, chain_positions
+    from beadchain.model.energy import BeamConstants, chain_energy_forces, chain_positions
 
     tau, eps = 0.03, 0.002
     beam = BeamConstants(tau, 2)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import BeadchainError
+from ..errors import BeadchainError
 
 
 class DumpError(BeadchainError, ValueError):

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .model import BeamConstants, contact_stiffness
+from .energy import BeamConstants, contact_stiffness
 
 
 def _difference_matrices(N: int):

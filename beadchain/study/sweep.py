@@ -26,8 +26,8 @@ from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
 
-from .errors import BeadchainError, ParameterError
-from .scene import Protocol, Scene
+from ..errors import BeadchainError, ParameterError
+from ..model.scene import Protocol, Scene
 
 # t and T are stored as t_thin and t_thick: SQL column names ignore case
 SCHEMA = """
@@ -212,9 +212,9 @@ def read_pairs(path) -> List[tuple]:
 def run_task(task: dict) -> dict:
     """One D* search; runs in a dask worker process.  Returns the database row."""
     os.environ["OMP_NUM_THREADS"] = "1"
-    from . import __version__
-    from ._lammps import lammps_version
-    from .dstar import find_dstar
+    from .. import __version__
+    from ..engine.lammps import lammps_version
+    from ..search.dstar import find_dstar
 
     protocol = Protocol(**task["protocol"])
     row = dict(task_key=task["key"], t=task["t"], T=task["T"], N=task["N"], Ec=task["Ec"], tol=task["tol"],
@@ -239,7 +239,7 @@ def run_task(task: dict) -> dict:
 
 def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: Protocol, Ec: float,
                cache: Optional[str]) -> List[dict]:
-    from .search import check_tol
+    from ..search.bisect import check_tol
 
     tasks = []
     for N in Ns:
@@ -352,6 +352,6 @@ def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
 
 def paper_reference() -> dict:
     """The paper's lambda values (data/paper_reference.json, installed as beadchain.data)."""
-    from ._resources import data_json
+    from .._resources import data_json
 
     return data_json("paper_reference.json")

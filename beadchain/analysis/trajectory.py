@@ -21,11 +21,11 @@ from typing import Optional
 
 import numpy as np
 
-from . import theory
-from .outcome import state as state_codes
-from .result import STATE_CODES, snap_strain
-from .dumpfile import DumpError, check_sidecar, scan_dump
-from .scene import Scene
+from ..model import theory
+from ..model.outcome import state as state_codes
+from ..engine.result import STATE_CODES, snap_strain
+from ..engine.dumpfile import DumpError, check_sidecar, scan_dump
+from ..model.scene import Scene
 
 
 def read_sidecar(path: Path) -> dict:

@@ -11,8 +11,9 @@ to eps_max, the outcome is ``no-contact`` without any further run.
 The saved states fall on the run's check grid, so contact is detected at the
 same steps as in a run from eps = 0: the shortcut changes nothing but the cost
 (measured in tests/test_approach.py).  Quasi-static runs share their approach
-the same way: the path is the sequence of equilibria at the coarse strain steps
-(:func:`beadchain.quasistatic.compute_approach`), velocities zero.
+the same way: the path is the sequence of equilibria at the coarse strain steps,
+velocities zero.  The path is run by the protocol's driver
+(:meth:`beadchain.engine.driver.Driver.advance_far`).
 """
 from __future__ import annotations
 
@@ -22,18 +23,18 @@ import json
 import math
 import os
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
-from ._resources import cache_dir, code_fingerprint
+from .._resources import cache_dir, code_fingerprint
 from .numerics import resolve
-from .scene import Scene
+from ..model.scene import Scene
 
 FAR = 2.0  # centre-line distance of the approach run: the beams never meet
-MAX_STATES = 400
 
 
 @dataclass
@@ -127,14 +128,10 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
                 return ap
         except Exception:  # unreadable (cut, junk, another format): computed again and replaced below
             pass
-    if scene.protocol.protocol == "quasistatic":
-        from .quasistatic import compute_approach as compute
-    else:
-        compute = compute_approach
     reach = STOP_FACTOR * (scene.t + scene.T)
     if need is not None:
         reach = max(reach, EXTEND * need)
-    ap = compute(scene, reach)
+    ap = compute_approach(scene, reach)
     _memo[k] = ap
     if use_disk:
         try:
@@ -190,36 +187,34 @@ class PathRecorder:
 
 
 def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
-    from ._lammps import new_instance
-    from .inputs import write_inputs
-    from .errors import SimulationError
+    """The approach path of ``scene``'s beams, run FAR apart through the driver of its protocol."""
+    from ..errors import BeadchainError, BudgetExceededError, SimulationError
+    from .runner import driver_for
 
     rec = PathRecorder(scene, reach)
     num = rec.num
-    per = scene.N + 3
-    n_checks = max(1, num.max_steps // num.check_every)
-    every = num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
+    Drv = driver_for(scene)
+    start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
-        paths = write_inputs(rec.far, Path(tmp), standalone=False, numerics=num)
-        lmp = new_instance()
         try:
-            lmp.file(str(paths["input"]))
-            lmp.command("unfix touch")
-            step = 0
-            while True:
-                ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
-                x = np.empty((2 * per, 2))
-                v = np.empty((2 * per, 2))
-                x[ids - 1] = lmp.numpy.extract_atom("x")[:, :2]
-                v[ids - 1] = lmp.numpy.extract_atom("v")[:, :2]
-                if not rec.add(float(lmp.extract_variable("eps")), x, v, last=step >= num.max_steps):
-                    break
-                lmp.command(f"run {every} post no")
-                step += every
+            drv = Drv(rec.far, Path(tmp), num)
+        except BeadchainError:
+            raise
+        except Exception as exc:
+            raise SimulationError(f"approach run for {scene} failed: {str(exc).strip()}") from None
+        try:
+            while rec.add(drv.eps, drv.positions(), drv.velocities(),
+                          last=drv.max_steps is not None and drv.steps >= drv.max_steps):
+                if time.perf_counter() - start > num.wall_limit:
+                    raise BudgetExceededError(f"approach run for {scene} exceeded its wall-time budget of "
+                                              f"{num.wall_limit:g} s (--wall-limit) at eps = {drv.eps:.5g}")
+                drv.advance_far()
+        except BeadchainError:
+            raise
         except Exception as exc:
             raise SimulationError(f"approach run for {scene} failed: {str(exc).strip()}") from None
         finally:
-            lmp.close()
+            drv.close()
     return rec.approach()
 
 

@@ -17,11 +17,12 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from . import __version__, theory
-from ._resources import package_dir
-from .model import BeamConstants
+from .. import __version__
+from ..model import theory
+from .._resources import package_dir
+from ..model.energy import BeamConstants
 from .numerics import Numerics, resolve
-from .scene import Scene
+from ..model.scene import Scene
 
 def safe_table_length(at_least: int) -> int:
     """Smallest table length n >= at_least for which theta = 180 degrees exactly falls in bin n-2.
@@ -69,7 +70,7 @@ def lammps_quote(path) -> str:
     text = str(path)
     bad = [c for c in _UNSAFE_IN_PATH if c in text]
     if bad:
-        from .errors import ParameterError
+        from ..errors import ParameterError
 
         raise ParameterError("path", text, "must not contain quotes, newlines or NUL characters "
                                            "(it is written into the LAMMPS input); set TMPDIR or the folder to a plain path")
@@ -114,7 +115,7 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
 
 
 def build_topology(scene: Scene, numerics: Numerics | None = None, start: dict | None = None) -> Topology:
-    """Beads, bonds, angles and ID ranges.  ``start`` (from beadchain.approach) gives
+    """Beads, bonds, angles and ID ranges.  ``start`` (from beadchain.engine.approach) gives
     positions relative to each beam's centre line and velocities, in atom-ID order."""
     N = scene.N
     per = N + 3
@@ -206,7 +207,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
     """Render the three files' texts; ``files`` names them as the input script refers to them.
 
     ``start`` = {"eps": eps0, "rel": ..., "vel": ...} starts the run from a saved state
-    before contact (see beadchain.approach); default: eps = 0, at rest.
+    before contact (see beadchain.engine.approach); default: eps = 0, at rest.
     """
     num = numerics or resolve(scene)
     topo = build_topology(scene, num, start)

@@ -2,7 +2,7 @@
 
 The timestep comes from the stiffest mode of the scene: the highest stretching
 and bending frequencies of either chain (computed from the discrete chain, see
-:mod:`beadchain.theory`) and the Hertz contact between a thin and a thick bead
+:mod:`beadchain.model.theory`) and the Hertz contact between a thin and a thick bead
 at the overlap an upper estimate of the contact force gives.  dt = dt_factor *
 2 / omega_max (velocity Verlet is stable below 2 / omega_max).
 """
@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from . import theory
-from .errors import ParameterError
-from .scene import Scene
+from ..model import theory
+from ..errors import ParameterError
+from ..model.scene import Scene
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ deflection of a freely buckled beam at that strain, sqrt(eps - eps_b)/pi,
 with eps - eps_b floored at a tenth of eps_b, on the side opposite to where
 it started (thin starts at +x, thick at -x).  State codes: 0 undecided,
 1 thick snapped, 2 thin snapped, 3 apart.  Used to re-derive a run's outcome
-from its trajectory (beadchain.inspect), independently of LAMMPS's variables.
+from its trajectory (beadchain.analysis.trajectory), independently of LAMMPS's variables.
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import LammpsUnavailableError
+from ..errors import LammpsUnavailableError
 
 _LIBMPI = "libmpi.so.12"
 _loaded_libmpi: str | None = None

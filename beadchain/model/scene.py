@@ -16,7 +16,7 @@ import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Optional
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 PROTOCOLS = ("dynamic", "quasistatic")
 T_MIN = 1e-4  # thinnest beam (slenderness 1e4); below it runs cost beyond any budget

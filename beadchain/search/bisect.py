@@ -1,7 +1,7 @@
 """Bracketing and multi-section on D, behind an outcome function.
 
 The search only needs a function Ds -> results (dicts with at least ``outcome``); the D*
-search (:mod:`beadchain.dstar`) gives it LAMMPS runs, the tests give it cheap stand-ins.
+search (:mod:`beadchain.search.dstar`) gives it LAMMPS runs, the tests give it cheap stand-ins.
 Each round evaluates K distances at once, so a round shrinks the bracket by K + 1.
 
 Rules:
@@ -20,9 +20,9 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import theory
-from ._resources import data_json
-from .errors import ParameterError, SearchError
+from ..model import theory
+from .._resources import data_json
+from ..errors import ParameterError, SearchError
 
 OutcomeFn = Callable[[Sequence[float]], List[dict]]
 

@@ -11,9 +11,9 @@ import os
 from pathlib import Path
 from typing import Dict, Optional
 
-from ._resources import cache_dir, code_fingerprint
-from .errors import ParameterError
-from .scene import Scene
+from .._resources import cache_dir, code_fingerprint
+from ..errors import ParameterError
+from ..model.scene import Scene
 
 
 class RunCache:

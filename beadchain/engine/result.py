@@ -6,7 +6,7 @@ from typing import Optional
 
 import numpy as np
 
-from .scene import Scene
+from ..model.scene import Scene
 
 OUTCOMES = ("thick", "thin", "apart", "no-contact", "unresolved")
 STATE_CODES = {1: "thick", 2: "thin", 3: "apart"}
@@ -76,7 +76,7 @@ class RunResult:
 
 def check_contact_regime(scene, eps_contact, eb_thin: float):
     """Raise ContactRegimeError when contact came before the thin beam's buckling strain."""
-    from .errors import ContactRegimeError
+    from ..errors import ContactRegimeError
 
     if eps_contact is not None and eps_contact < eb_thin:
         gap = scene.D - 0.5 * (scene.t + scene.T)

@@ -1,9 +1,9 @@
 """Finding D* with LAMMPS runs: search, verification on the case at hand, and the result.
 
-:func:`find_dstar` brackets and multi-sections D (:class:`beadchain.search.Searcher`), then
+:func:`find_dstar` brackets and multi-sections D (:class:`beadchain.search.bisect.Searcher`), then
 checks both ends of the bracket against the settings known to move them and refines them
-where an end flips (:mod:`beadchain.convergence`).  Runs go to a pool of processes (one
-LAMMPS instance each) and into a :class:`beadchain.runcache.RunCache`.
+where an end flips (:mod:`beadchain.search.convergence`).  Runs go to a pool of processes (one
+LAMMPS instance each) and into a :class:`beadchain.search.runcache.RunCache`.
 """
 from __future__ import annotations
 
@@ -15,12 +15,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
 
-from . import theory
+from ..model import theory
 from .convergence import converge
-from .errors import ContactRegimeError, ParameterError
+from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
-from .scene import Protocol, Scene
-from .search import Searcher, cap_workers, check_tol, first_guess  # noqa: F401  (re-exported)
+from ..model.scene import Protocol, Scene
+from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401  (re-exported)
 
 CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
@@ -80,7 +80,7 @@ class DstarResult:
 
 def _run_one(scene_dict: dict) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from .runner import LammpsRunner
+    from ..engine.runner import LammpsRunner
 
     scene = Scene.from_dict(scene_dict)
     try:
@@ -110,7 +110,7 @@ class Evaluator:
         for i, r in zip(todo, results):
             p = scenes[i].protocol
             if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
-                from .numerics import resolve
+                from ..engine.numerics import resolve
 
                 retry = scenes[i].with_protocol(eps_max=min(0.5, 2.0 * resolve(scenes[i]).eps_max))
                 r = self.store.get(retry) or _run_one(retry.to_dict())
@@ -135,7 +135,7 @@ def find_dstar(t, T: Optional[float] = None, N: Optional[int] = None, tol: float
     ``t`` is a :class:`Pair` (then T, N and Ec come from it) or the thin thickness.  The
     search brackets and multi-sections to ``tol`` at ``protocol``'s settings, then checks
     both ends with the push / 10, the rate / 4 and the imperfection / 10
-    (:mod:`beadchain.convergence`), refining the settings and searching on until every
+    (:mod:`beadchain.search.convergence`), refining the settings and searching on until every
     check holds.  ``verify=False`` skips the checks (the result says so).
 
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
@@ -165,7 +165,7 @@ def find_dstar(t, T: Optional[float] = None, N: Optional[int] = None, tol: float
         searchers.append(searcher)
         return searcher.search(g, s, min_step=s)
 
-    from .numerics import resolve
+    from ..engine.numerics import resolve
 
     g0, s0 = first_guess(t, T, N)
     g = guess or g0

@@ -39,7 +39,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-from .scene import DEFAULT_IMPERFECTION, Protocol
+from ..model.scene import DEFAULT_IMPERFECTION, Protocol
 
 CHECKS = ("push", "rate", "imperfection")
 PUSH_FACTOR = 10.0

@@ -1,0 +1,123 @@
+"""The dynamic protocol: damped molecular dynamics with the clamps driven at a constant rate.
+
+The input (:mod:`beadchain.engine.inputs`) drives the clamp pairs with ``fix move`` and
+stops a ``run`` at first contact and at a decided outcome with ``fix halt``; the driver
+advances the run in chunks of at most ``max_steps / CHUNKS`` steps, so the loop can report
+progress and enforce its budgets between them.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from ..errors import SimulationError
+from ..model.scene import Scene
+from .driver import Driver, DumpSpec, Observation, StrainRecord
+from .inputs import after_contact, write_inputs
+from .lammps import new_instance
+from .numerics import Numerics
+
+CHUNKS = 50  # a run is advanced in at least this many pieces (progress and budgets between them)
+MAX_STATES = 400  # states saved on an approach path at most
+
+_HINTS = (
+    ("Bond atoms", "a bond stretched past the neighbour cut-off: the timestep is too large for the stiffest mode or the contact stiffness Ec is too high for it; lower --dt-factor"),
+    ("Angle atoms", "an angle's atoms flew apart: the timestep is too large; lower --dt-factor"),
+    ("Lost atoms", "beads left the box: the run blew up (timestep too large for the contact stiffness Ec, or far too fast a strain rate); lower --dt-factor or --rate"),
+    ("Out of range atoms", "beads left the box: the run blew up; lower --dt-factor"),
+    ("Fix halt condition", "kinetic energy ran away or a deflection became NaN: numerical blow-up; lower --dt-factor (the contact stiffness Ec sets the limit on stiff contacts)"),
+    ("Illegal angle in angle style table", "an angle became NaN: the positions blew up (timestep too large for the stiffest mode, usually stiff contact at high Ec); lower --dt-factor"),
+    ("Neighbor list overflow", "too many contacts per bead: beads overlap far too much; lower --dt-factor or Ec"),
+)
+
+
+def read_series(path: Path) -> np.ndarray:
+    """The samples the input's ``fix print`` wrote (columns eps, dthin, dthick, contact, state)."""
+    if not path.exists():
+        return np.zeros((0, 5))
+    rows = []
+    for line in path.read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        rows.append([float(v) for v in line.split()])
+    return np.asarray(rows, dtype=float).reshape(-1, 5)
+
+
+class DynamicDriver(Driver):
+    def __init__(self, scene: Scene, folder: Path, numerics: Numerics, start: Optional[dict] = None,
+                 dump: Optional[DumpSpec] = None):
+        super().__init__(scene, folder, numerics, start, dump)
+        num = numerics
+        self.dump_every = None
+        spec = None
+        if dump is not None:
+            self.dump_every = dump.every or num.check_every
+            spec = {"path": str(dump.path), "every": self.dump_every}
+        self.paths = write_inputs(scene, self.folder, standalone=False, dump=spec, numerics=num, start=start)
+        self.max_steps = num.max_steps
+        self.chunk = max(num.check_every, int(math.ceil(num.max_steps / CHUNKS)))
+        self._step = 0
+        self.contact_step: Optional[int] = None
+        self.contact_eps: Optional[float] = None
+        self._far = False
+        self.lmp = new_instance()
+        self.lmp.file(str(self.paths["input"]))
+
+    @property
+    def steps(self) -> int:
+        return self._step
+
+    @property
+    def eps(self) -> float:
+        return float(self.lmp.extract_variable("eps"))
+
+    def _observe(self) -> Observation:
+        v = self.lmp.extract_variable
+        return Observation(float(v("eps")), v("contact") > 0, int(round(v("state"))))
+
+    def advance(self) -> Observation:
+        target = min(self._step + self.chunk, self.num.max_steps)
+        # "pre no" would skip the setup between chunks; measured here, that corrupts the run
+        self.lmp.command(f"run {target} upto post no")
+        self._step = int(self.lmp.get_thermo("step"))
+        return self._observe()
+
+    def touched(self, obs: Observation) -> Observation:
+        cmds = ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(self.num, str(self.paths["series"]))
+        cmds.append(f"fix snap all halt {self.num.check_every_after} v_state > 0 error continue message no")
+        for cmd in cmds:
+            self.lmp.command(cmd)
+        self.contact_step, self.contact_eps = self._step, obs.eps
+        return obs
+
+    def advance_far(self):
+        if not self._far:  # beams far apart: no contact detection
+            self.lmp.command("unfix touch")
+            n_checks = max(1, self.num.max_steps // self.num.check_every)
+            self._far_every = self.num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
+            self._far = True
+        self.lmp.command(f"run {self._far_every} post no")
+        self._step += self._far_every
+
+    def series(self) -> np.ndarray:
+        return read_series(self.paths["series"])
+
+    def strain_record(self) -> StrainRecord:
+        num = self.num
+        eps0 = 0.0 if self.start is None else float(self.start["eps"])
+        segments = [[0, eps0, num.approach_rate * num.dt]]
+        if self.contact_step is not None and num.rate != num.approach_rate:
+            segments.append([self.contact_step, self.contact_eps, num.rate * num.dt])
+        return StrainRecord(every=self.dump_every or num.check_every, segments=segments)
+
+    @classmethod
+    def explain(cls, exc: Exception, scene: Scene, num: Numerics) -> SimulationError:
+        msg = str(exc).strip()
+        hint = next((h for key, h in _HINTS if key in msg), "see the LAMMPS message")
+        return SimulationError(
+            f"LAMMPS failed for {scene.t=}, {scene.T=}, N={scene.N}, D={scene.D}, Ec={scene.Ec} "
+            f"(dt = {num.dt:.4g}, limited by {num.dt_limit}): {msg} -- likely cause: {hint}"
+        )

@@ -1,0 +1,220 @@
+"""The one run loop: a scene in LAMMPS, through the driver of its protocol.
+
+:class:`LammpsRunner` is the one engine object (in the manner of an ASE calculator):
+it picks the scene's :class:`~beadchain.engine.driver.Driver` (``DRIVERS``), which writes
+the inputs with :mod:`beadchain.engine.inputs` and holds the LAMMPS instance, and runs
+the loop that is the same for every protocol: advance, remove the push at first contact,
+stop as soon as the outcome is certain, enforce the step and wall-time budgets, report
+progress, start from the shared approach path, write the trajectory and turn LAMMPS
+failures into :class:`SimulationError` messages that name the likely cause.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..errors import BeadchainError, BudgetExceededError, ParameterError, SimulationError
+from ..model.scene import Scene
+from .driver import Driver, DumpSpec, StrainRecord
+from .dynamic import DynamicDriver
+from .inputs import write_inputs
+from .lammps import new_instance
+from .numerics import Numerics, resolve
+from .quasistatic import QuasiStaticDriver
+from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
+
+ProgressFn = Callable[[dict], None]
+
+DRIVERS = {"dynamic": DynamicDriver, "quasistatic": QuasiStaticDriver}
+DUMP_NAME = "traj.lammpstrj"
+
+
+def driver_for(scene: Scene) -> type:
+    return DRIVERS[scene.protocol.protocol]
+
+
+def check_output_path(path, name: str) -> Path:
+    """A file the user wants written: its folder must exist and be writable, checked before any run."""
+    target = Path(path).expanduser().absolute()
+    if target.is_dir():
+        raise ParameterError(name, str(path), "is a folder; give a file name")
+    if not target.parent.is_dir():
+        raise ParameterError(name, str(path), f"its folder {target.parent} does not exist")
+    if not os.access(target.parent, os.W_OK):
+        raise ParameterError(name, str(path), f"its folder {target.parent} is not writable")
+    return target
+
+
+def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, record: StrainRecord):
+    """Move a finished trajectory to ``target`` and write its sidecar ``target.json``: the scene,
+    the numerics, and what the dump must hold (atoms, frames, last step), which
+    :class:`beadchain.analysis.trajectory.Trajectory` checks before it trusts either file."""
+    from .dumpfile import scan_dump
+
+    info = scan_dump(written)
+    if record.frame_eps is None:
+        strain, eps0 = dict(strain=record.segments), record.segments[0][1]
+    else:
+        strain, eps0 = dict(frame_eps=record.frame_eps), record.frame_eps[0]
+    meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=eps0, every=record.every, **strain,
+                columns="id mol type x y z diameter", n_atoms=info["n_atoms"], n_frames=info["n_frames"],
+                last_step=info["last_step"], box=info["box"],
+                note="dynamic runs: strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last "
+                     "entry of `strain` with s0 <= s (the rate changes at first contact where the approach rate "
+                     "differs); quasi-static runs: `frame_eps` lists every frame's strain")
+    tmp_meta = written.with_name(written.name + ".json")
+    tmp_meta.write_text(json.dumps(meta, indent=1))
+    shutil.move(str(written), str(target))
+    shutil.move(str(tmp_meta), str(target) + ".json")
+
+
+class LammpsRunner:
+    """Runs scenes with the ``lammps`` Python module, whatever their protocol.
+
+    runner = LammpsRunner(progress=print); result = runner.run(scene)
+    ``dump`` = {"path": ..., "every": steps} writes a trajectory (see beadchain.analysis).
+    ``workdir`` keeps the input files (default: a temporary folder).
+    ``reuse_approach`` starts runs from the shared approach path (beadchain.engine.approach).
+    """
+
+    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, reuse_approach: bool = False):
+        self.progress = progress
+        self.workdir = workdir
+        self.reuse_approach = reuse_approach
+
+    def run(self, scene: Scene, dump: Optional[dict] = None) -> RunResult:
+        if self.workdir is not None:
+            return self._run_in(scene, Path(self.workdir), dump)
+        with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+            return self._run_in(scene, Path(tmp), dump)
+
+    def _run_in(self, scene: Scene, folder: Path, dump: Optional[dict]) -> RunResult:
+        num = resolve(scene)
+        Drv = driver_for(scene)
+        start = time.perf_counter()
+        begin, target, spec = None, None, None
+        if dump is not None:
+            # LAMMPS writes the trajectory under a fixed name inside the run folder; it is moved to
+            # the user's path only after the run succeeded (with its sidecar), so a user's path
+            # never passes through the LAMMPS parser and a failed run leaves no stale pair behind
+            target = check_output_path(dump["path"], "dump")
+            spec = DumpSpec(folder / DUMP_NAME, dump.get("every"))
+        elif self.reuse_approach:
+            from .approach import start_for
+
+            begin = start_for(scene)
+            if begin == "no-contact":
+                dt, limit = Drv.timestep(num)
+                return RunResult(scene=scene, outcome="no-contact", eps_contact=None, eps_snap=None,
+                                 eps_decided=None, steps=0, dt=dt, dt_limit=limit,
+                                 wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=None)
+        try:
+            drv = Drv(scene, folder, num, start=begin, dump=spec)
+        except BeadchainError:  # a refused path, an explained failure
+            raise
+        except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
+            raise Drv.explain(exc, scene, num) from None
+        try:
+            outcome, eps_c = self._loop(drv, num, start)
+            series = drv.series()
+            if target is not None:
+                publish_dump(spec.path, target, scene, num, drv.strain_record())
+        except BeadchainError:  # already explained (BudgetExceededError included)
+            raise
+        except Exception as exc:
+            raise Drv.explain(exc, scene, num) from None
+        finally:
+            steps, (dt, limit) = drv.steps, Drv.timestep(num)
+            drv.close()
+        if series.size and not np.all(np.isfinite(series)):
+            raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
+        check_contact_regime(scene, eps_c, num.eb_thin)
+        return RunResult(
+            scene=scene,
+            outcome=outcome,
+            eps_contact=eps_c,
+            eps_snap=snap_strain(series, outcome, eps_c),
+            eps_decided=float(series[-1, 0]) if outcome in STATE_CODES.values() and len(series) else None,
+            steps=steps,
+            dt=dt,
+            dt_limit=limit,
+            wall_s=time.perf_counter() - start,
+            numerics=num.to_dict(),
+            series=series,
+        )
+
+    def _loop(self, drv: Driver, num: Numerics, start: float):
+        eps_c = None
+        while True:
+            obs = drv.advance()
+            if eps_c is None and obs.contact:
+                eps_c = obs.eps
+                obs = drv.touched(obs)
+            if eps_c is not None and obs.state in STATE_CODES:
+                return STATE_CODES[obs.state], eps_c
+            if obs.eps >= num.eps_max:
+                return ("no-contact" if eps_c is None else "unresolved"), eps_c
+            if drv.max_steps is not None and drv.steps >= drv.max_steps:
+                raise BudgetExceededError(
+                    f"run used its step budget of {drv.max_steps} steps (--max-steps) at eps = {obs.eps:.5g}, before "
+                    f"eps_max = {num.eps_max:.5g} and before the outcome was decided; raise --max-steps"
+                )
+            wall = time.perf_counter() - start
+            if wall > num.wall_limit:
+                raise BudgetExceededError(
+                    f"run exceeded its wall-time budget of {num.wall_limit:g} s (--wall-limit) at eps = {obs.eps:.5g}; "
+                    "raise --wall-limit or the rate"
+                )
+            if self.progress is not None:
+                done, total = drv.progress_steps()
+                self.progress(dict(step=done, max_steps=total, eps=obs.eps,
+                                   phase="approach" if eps_c is None else "contact", wall_s=wall))
+
+
+def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray, imperfection: bool = False):
+    """Forces LAMMPS computes for the scene's input with the beads placed at r_thin, r_thick.
+
+    Both arrays have shape (N+3, 2) and list beads j = -1..N+1.  The push and the
+    imperfection are removed first, so the forces are those of MODEL.md's energy alone
+    (``imperfection=True`` keeps the imperfection's force).
+    Returns (f_thin, f_thick, n_contact) with n_contact the number of thin
+    beads that LAMMPS counts in contact.
+    """
+    per = scene.N + 3
+    with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+        num = resolve(scene)
+        paths = write_inputs(scene, Path(tmp), standalone=False, numerics=num)
+        lmp = new_instance()
+        try:
+            lmp.file(str(paths["input"]))
+            imp = ("imperfect_thin", "imperfect_thick") if num.imp_thin and not imperfection else ()
+            for fix in ("push_thin", "push_thick") + imp:
+                lmp.command(f"unfix {fix}")
+            ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
+            x = lmp.numpy.extract_atom("x")
+            target = np.vstack([r_thin, r_thick])
+            x[:, 0] = target[ids - 1, 0]
+            x[:, 1] = target[ids - 1, 1]
+            lmp.command("run 0 post no")
+            f = np.array(lmp.numpy.extract_atom("f"))[:, :2]
+            ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)
+            out = np.zeros((2 * per, 2))
+            out[ids - 1] = f
+            ncontact = lmp.extract_compute("ncontact", 0, 0)
+        except Exception as exc:
+            raise DynamicDriver.explain(exc, scene, num) from None
+        finally:
+            lmp.close()
+    return out[:per], out[per:], int(round(ncontact))
+
+
+def run(scene: Scene, progress: Optional[ProgressFn] = None, dump: Optional[dict] = None, workdir=None) -> RunResult:
+    """Run one scene and return its :class:`RunResult`."""
+    return LammpsRunner(progress=progress, workdir=workdir).run(scene, dump=dump)
