@@ -211,7 +211,7 @@ def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json
     turned into a number.
     """
     from .engine.approach import disk_cache
-    from .search.dstar import default_cache_path, find_dstar
+    from .search.dstar import Pair, default_cache_path, find_dstar
     from .search.bisect import cap_workers
 
     try:
@@ -227,7 +227,7 @@ def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json
                        err=True)
 
         with disk_cache(not no_cache):
-            res = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
+            res = find_dstar(Pair(scene.t, scene.T, scene.N, scene.Ec), tol=tol, protocol=scene.protocol,
                              workers=workers, guess=guess, cache=cache, progress=progress, spread=spread, verify=verify)
     except BeadchainError as exc:
         _fail(exc)
@@ -363,32 +363,12 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
 def pitchfork_cmd(dstar_value, tol, delta, out_dir, **kw):
     """Runs at D*(1 -+ delta) and plots the mean position <x> = (x_1 + x_2)/2 of the two
     centre nodes against strain: tracking each other, then branching (paper's Fig. 5c)."""
-    from .search.dstar import default_cache_path, find_dstar
-    from .analysis.trajectory import Trajectory
-    from .analysis.plots import pitchfork_figure
-    from .engine.runner import LammpsRunner
+    from .study.pitchfork import pitchfork
 
-    try:
-        scene = build_scene(kw, D=kw["t"] + kw["T"])
-        if not 0 < delta < 0.5:
-            raise BeadchainError(f"invalid delta = {delta!r}: must be in (0, 0.5)")
-        if dstar_value is None:
-            dstar_value = find_dstar(scene.t, scene.T, scene.N, tol=tol, protocol=scene.protocol, Ec=scene.Ec,
-                                     cache=default_cache_path()).dstar
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        trajs, labels = [], []
-        for sign in (-1, 1):
-            D = dstar_value * (1 + sign * delta)
-            path = out / f"D{D:.6f}.lammpstrj"
-            res = LammpsRunner().run(scene.replace(D=D), dump={"path": str(path)})
-            trajs.append(Trajectory(path))
-            labels.append(f"D = {D:.5f} ({res.outcome})")
-        fig = pitchfork_figure(trajs, labels, out / "pitchfork.png")
-    except BeadchainError as exc:
-        _fail(exc)
-    click.echo(f"D* = {dstar_value:.6g}; runs: {', '.join(labels)}")
-    click.echo(f"figure: {fig}")
+    scene = build_scene(kw, D=kw["t"] + kw["T"])
+    res = pitchfork(scene, Path(out_dir), delta=delta, dstar=dstar_value, tol=tol)
+    click.echo(f"D* = {res.dstar:.6g}; runs: {', '.join(res.labels)}")
+    click.echo(f"figure: {res.figure}")
 
 
 @main.command("theory")
@@ -402,29 +382,7 @@ def theory_cmd(N, t, T, xi_value, as_json):
     and the leading-order Bellini-truss pair: D* = (t+T)(1/2 + sqrt(xi/2)), eps* = xi (t+T)^2,
     both from the closed form and, independently, from the discriminant 4p^3 + 27q^2 of the
     pair's quartic energy (the pitchfork p = q = 0, solved numerically)."""
-    from .errors import ParameterError
-    from .model.scene import N_MAX
-
-    if not 2 <= N <= N_MAX:
-        _fail(ParameterError("N", N, f"must be an integer in [2, {N_MAX}]"))
-    if xi_value is not None and not (0 < xi_value < 100):
-        _fail(ParameterError("xi", xi_value, "must be in (0, 100)"))
-    if (t is None) != (T is None):
-        _fail(ParameterError("t" if t is None else "T", None, "give both --t and --T, or neither"))
-    x = theory.xi(N) if xi_value is None else xi_value
-    out = {"N": N, "xi_N": theory.xi(N), "xi_used": x, "pi2_over_3": 3.289868133696453,
-           "bellini_lambda": 0.5 + (x / 2) ** 0.5}
-    if t is not None and T is not None:
-        try:
-            Scene(t=t, T=T, N=N, D=t + T)
-        except BeadchainError as exc:
-            _fail(exc)
-        d_num, e_num = theory.bellini_pitchfork(t, T, x)
-        out.update(
-            eps_b_thin=theory.buckling_strain(t, N), eps_b_thick=theory.buckling_strain(T, N),
-            bellini_dstar=theory.bellini_dstar(t, T, x), bellini_eps_star=theory.bellini_eps_star(t, T, x),
-            discriminant_dstar=d_num, discriminant_eps_star=e_num, discriminant_lambda=d_num / (t + T),
-        )
+    out = theory.summary(N, t, T, xi_value)
     if as_json:
         click.echo(json.dumps(out))
     else:

@@ -31,7 +31,7 @@ def main():
     Ns = args.N or [2, 4, 62]
 
     import beadchain as bc
-    from beadchain.search.dstar import find_dstar
+    from beadchain.search.dstar import Pair, find_dstar
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -49,7 +49,7 @@ def main():
                 with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
                     os.environ["BEADCHAIN_CACHE"] = cache
                     approach._memo.clear()
-                    res = find_dstar(t, T, N, tol=args.tol, workers=args.workers,
+                    res = find_dstar(Pair(t, T, N), tol=args.tol, workers=args.workers,
                                      protocol=bc.Protocol(protocol=args.protocol), cache=None)
                 walls.append(res.wall_s)
                 print(f"N={N} ({t}, {T}): D*={res.dstar:.6f} +- {res.err:.1e} {res.status} runs={len(res.runs)} "

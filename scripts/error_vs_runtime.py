@@ -81,7 +81,7 @@ def main():
             done.add((float(r["t"]), float(r["T"]), int(r["N"]), r["protocol"], r["knob"], float(r["value"])))
     if not args.report_only:
         import beadchain as bc
-        from beadchain.search.dstar import find_dstar
+        from beadchain.search.dstar import Pair, find_dstar
         from beadchain.errors import BeadchainError
 
         new = not csv_path.exists()
@@ -110,7 +110,7 @@ def main():
                             if ref is not None:
                                 start = dict(guess=ref[0], spread=args.narrow)
                         try:
-                            res = find_dstar(t, T, N, tol=args.tol, protocol=prot, Ec=Ec,
+                            res = find_dstar(Pair(t, T, N, Ec), tol=args.tol, protocol=prot,
                                              workers=args.workers, cache=out / "runs.jsonl", **start)
                         except BeadchainError as exc:
                             print(f"t={t} T={T} N={N} {knob}={value}: {exc}", flush=True)

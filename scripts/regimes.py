@@ -38,12 +38,12 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
 
 def search(t, T, N, protocol, tol, workers):
     from beadchain.engine import approach
-    from beadchain.search.dstar import find_dstar
+    from beadchain.search.dstar import Pair, find_dstar
 
     with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
         os.environ["BEADCHAIN_CACHE"] = cache
         approach._memo.clear()
-        return find_dstar(t, T, N, tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl")
+        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl")
 
 
 def main():

@@ -37,7 +37,7 @@ def main():
     if args.report_only:
         return report(Path(args.out).with_suffix(".jsonl"), Path(args.out).with_suffix(".md"))
     import beadchain as bc
-    from beadchain.search.dstar import find_dstar
+    from beadchain.search.dstar import Pair, find_dstar
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -68,10 +68,10 @@ def main():
                     slow = sorted((p for p in previous if (p["N"], p["t"], p["T"]) == (N, t, T) and p["rate_factor"] > 0),
                                   key=lambda p: p["rate_factor"])
                     guess = slow[0]["dstar"] if slow else 0.5 * (lo + hi)
-                    res = find_dstar(t, T, N, tol=width * 1.0001, protocol=bc.Protocol(protocol="quasistatic"),
+                    res = find_dstar(Pair(t, T, N), tol=width * 1.0001, protocol=bc.Protocol(protocol="quasistatic"),
                                      guess=guess, spread=0.005, cache=cache)
                 else:
-                    res = find_dstar(t, T, N, tol=width * 1.0001, protocol=bc.Protocol(rate_factor=rf),
+                    res = find_dstar(Pair(t, T, N), tol=width * 1.0001, protocol=bc.Protocol(rate_factor=rf),
                                      guess=0.5 * (lo + hi), spread=0.5 * width / (0.5 * (lo + hi)), cache=cache)
                 shift = res.dstar - float(r["dstar"])
                 rec = dict(N=N, rate_factor=rf, t=t, T=T, dstar_sweep=float(r["dstar"]), err_sweep=float(r["err"]),

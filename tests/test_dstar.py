@@ -2,7 +2,7 @@
 import pytest
 
 import beadchain as bc
-from beadchain.search.dstar import Searcher, find_dstar
+from beadchain.search.dstar import Pair, Searcher, find_dstar
 from beadchain.errors import SearchError
 
 
@@ -58,7 +58,7 @@ def test_narrow_start_steps_out_by_its_spread(dstar):
 
 def test_bad_spread_is_refused():
     with pytest.raises(bc.ParameterError, match="spread"):
-        find_dstar(0.026, 0.072, 2, spread=0.7)
+        find_dstar(Pair(0.026, 0.072, 2), spread=0.7)
 
 
 def test_no_contact_above_comes_down():
@@ -90,7 +90,7 @@ def test_unclean_switch_is_reported():
 
 
 def test_real_n2_search(tmp_path):
-    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    res = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl")
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"
     assert res.hi - res.lo <= 2e-3
     assert 0.10 < res.dstar < 0.14  # the issue's outcomes bound it
@@ -100,13 +100,13 @@ def test_real_n2_search(tmp_path):
     assert all(set(c) >= {"setting", "value", "D", "outcome"} for c in res.checks)
     assert res.err >= res.hi - res.lo
     # a repeated search reruns nothing: every run comes from the cache
-    again = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl")
+    again = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl")
     assert again.dstar == res.dstar and again.checks == res.checks
     assert again.wall_s < 0.2 * res.wall_s
 
 
 def test_search_result_reports_regime(tmp_path):
-    res = find_dstar(0.026, 0.072, 2, tol=2e-3, cache=tmp_path / "runs.jsonl", verify=False)
+    res = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl", verify=False)
     assert res.eps_b_thick > 0 and res.regime and res.status == "unchecked" and not res.checks
     assert res.clean == all(r["eps_contact"] > res.eps_b_thick for r in (res.lo_run, res.hi_run))
 
@@ -116,7 +116,7 @@ def test_a_symmetric_run_riding_past_the_antisymmetric_instability_is_caught(tmp
     symmetric branch late and brackets D* near 0.0706; the imperfection check at the final
     bracket flips, the search turns the imperfection on and ends near 0.0691 (measured: the
     symmetric and imperfect searches differ by 1.5e-3)."""
-    res = find_dstar(0.02, 0.03, 8, tol=2e-4, protocol=bc.Protocol(imperfection=0.0), cache=tmp_path / "r.jsonl")
+    res = find_dstar(Pair(0.02, 0.03, 8), tol=2e-4, protocol=bc.Protocol(imperfection=0.0), cache=tmp_path / "r.jsonl")
     first, last = res.levels[0], res.levels[-1]
     assert first["protocol"]["imperfection"] == 0.0 and "imperfection" in first["flipped"]
     assert last["protocol"]["imperfection"] > 0
@@ -130,7 +130,7 @@ def test_a_push_too_large_is_caught_and_refined_n2(tmp_path):
     before contact that D* comes out 0.1237 instead of 0.1183 (measured: pushes 0.06 down to
     3e-4 all give [0.11825, 0.11836]).  The push check flips an end, the push is refined, and
     the search ends at the push-independent D*."""
-    res = find_dstar(0.026, 0.072, 2, tol=1e-3, protocol=bc.Protocol(push=0.1), cache=tmp_path / "r.jsonl")
+    res = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, protocol=bc.Protocol(push=0.1), cache=tmp_path / "r.jsonl")
     first = res.levels[0]
     assert "push" in first["flipped"] and first["dstar"] > 0.1225
     assert res.protocol["push"] <= 0.01 and res.status == "converged"

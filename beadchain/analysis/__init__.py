@@ -1,0 +1,1 @@
+"""Reading what the beams did: trajectories with MDAnalysis (trajectory) and figures (plots)."""

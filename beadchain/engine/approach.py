@@ -33,6 +33,7 @@ import numpy as np
 from .._resources import cache_dir, code_fingerprint
 from .numerics import resolve
 from ..model.scene import Scene
+from .driver import SavedState
 
 FAR = 2.0  # centre-line distance of the approach run: the beams never meet
 
@@ -45,15 +46,19 @@ class Approach:
     vel: np.ndarray  # (K, 2(N+3), 2)
     complete: bool  # ran to eps_max (False: stopped once dc passed its reach)
 
-    def start_for(self, D: float):
-        """The saved state to start a run at D from, or 'no-contact', or None (run from 0)."""
+    def never_touches(self, D: float) -> bool:
+        """Beams D apart do not touch up to eps_max (known only from a complete path)."""
+        return self.complete and not bool(np.any(self.dc >= D))
+
+    def state_before(self, D: float) -> Optional[SavedState]:
+        """The last saved state before beams D apart would touch (None: run from eps = 0)."""
         touching = np.nonzero(self.dc >= D)[0]
         if len(touching) == 0:
-            return "no-contact" if self.complete else None
+            return None
         k = int(touching[0]) - 1
         if k < 1:
             return None
-        return {"eps": float(self.eps[k]), "rel": self.rel[k], "vel": self.vel[k]}
+        return SavedState(float(self.eps[k]), self.rel[k], self.vel[k])
 
 
 STOP_FACTOR = 1.8  # default reach of an approach run: beams this many (t + T) apart would touch
@@ -218,5 +223,6 @@ def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
     return rec.approach()
 
 
-def start_for(scene: Scene, use_disk: bool = True) -> Optional[object]:
-    return get_approach(scene, use_disk=use_disk, need=scene.D).start_for(scene.D)
+def approach_for(scene: Scene, use_disk: bool = True) -> Approach:
+    """The approach path that reaches ``scene``'s D."""
+    return get_approach(scene, use_disk=use_disk, need=scene.D)

@@ -23,6 +23,16 @@ from .numerics import Numerics
 
 
 @dataclass(frozen=True)
+class SavedState:
+    """A state of the approach path to start a run from: its strain, the positions relative
+    to each beam's centre line and the velocities, both in atom-ID order, shape (2 (N+3), 2)."""
+
+    eps: float
+    rel: np.ndarray
+    vel: np.ndarray
+
+
+@dataclass(frozen=True)
 class Observation:
     """What the loop looks at after each advance: the strain, whether the beams touch, and
     the outcome state code of :mod:`beadchain.model.outcome` (0 undecided)."""
@@ -59,7 +69,7 @@ class Driver(abc.ABC):
     #: what RunResult.dt_limit says for this protocol (None: the mode that limits the timestep)
     dt_label: Optional[str] = None
 
-    def __init__(self, scene: Scene, folder: Path, numerics: Numerics, start: Optional[dict] = None,
+    def __init__(self, scene: Scene, folder: Path, numerics: Numerics, start: Optional[SavedState] = None,
                  dump: Optional[DumpSpec] = None):
         self.scene = scene
         self.folder = Path(folder)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model.scene import Scene
-from .driver import Driver, DumpSpec, Observation, StrainRecord
+from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
 from .inputs import after_contact, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
@@ -47,7 +47,7 @@ def read_series(path: Path) -> np.ndarray:
 
 
 class DynamicDriver(Driver):
-    def __init__(self, scene: Scene, folder: Path, numerics: Numerics, start: Optional[dict] = None,
+    def __init__(self, scene: Scene, folder: Path, numerics: Numerics, start: Optional[SavedState] = None,
                  dump: Optional[DumpSpec] = None):
         super().__init__(scene, folder, numerics, start, dump)
         num = numerics
@@ -107,7 +107,7 @@ class DynamicDriver(Driver):
 
     def strain_record(self) -> StrainRecord:
         num = self.num
-        eps0 = 0.0 if self.start is None else float(self.start["eps"])
+        eps0 = 0.0 if self.start is None else self.start.eps
         segments = [[0, eps0, num.approach_rate * num.dt]]
         if self.contact_step is not None and num.rate != num.approach_rate:
             segments.append([self.contact_step, self.contact_eps, num.rate * num.dt])

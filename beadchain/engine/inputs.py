@@ -114,7 +114,7 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
     return tuple(out)
 
 
-def build_topology(scene: Scene, numerics: Numerics | None = None, start: dict | None = None) -> Topology:
+def build_topology(scene: Scene, numerics: Numerics | None = None, start=None) -> Topology:
     """Beads, bonds, angles and ID ranges.  ``start`` (from beadchain.engine.approach) gives
     positions relative to each beam's centre line and velocities, in atom-ID order."""
     N = scene.N
@@ -129,7 +129,7 @@ def build_topology(scene: Scene, numerics: Numerics | None = None, start: dict |
             a = dict(id=first + k, type=mol, mol=mol, x=x0 + offsets[b][k], y=-0.5 + j / N, diameter=tau, vx=0.0, vy=0.0)
             if start is not None:
                 i = first + k - 1
-                a.update(x=x0 + start["rel"][i, 0], y=start["rel"][i, 1], vx=start["vel"][i, 0], vy=start["vel"][i, 1])
+                a.update(x=x0 + start.rel[i, 0], y=start.rel[i, 1], vx=start.vel[i, 0], vy=start.vel[i, 1])
             atoms.append(a)
         for k in range(per - 1):
             bonds.append((mol, first + k, first + k + 1))
@@ -203,10 +203,10 @@ def box(scene: Scene) -> dict:
 
 
 def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | None = None,
-           numerics: Numerics | None = None, start: dict | None = None) -> dict:
+           numerics: Numerics | None = None, start=None) -> dict:
     """Render the three files' texts; ``files`` names them as the input script refers to them.
 
-    ``start`` = {"eps": eps0, "rel": ..., "vel": ...} starts the run from a saved state
+    ``start`` (a :class:`beadchain.engine.driver.SavedState`) starts the run from a saved state
     before contact (see beadchain.engine.approach); default: eps = 0, at rest.
     """
     num = numerics or resolve(scene)
@@ -221,7 +221,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
     S = energy_scale(scene) if num.protocol == "quasistatic" else 1.0
     ctx = dict(
         version=__version__,
-        eps0=0.0 if start is None else float(start["eps"]),
+        eps0=0.0 if start is None else float(start.eps),
         energy_scale=S,
         fire_tmax=1.0,
         title=title,
@@ -258,7 +258,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
 
 
 def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | None = None,
-                 numerics: Numerics | None = None, start: dict | None = None) -> dict:
+                 numerics: Numerics | None = None, start=None) -> dict:
     """Write input, data and table files into ``folder``; returns their paths.
 
     File names inside the input are relative to ``folder`` when standalone

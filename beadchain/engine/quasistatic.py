@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model.scene import Scene
-from .driver import Driver, DumpSpec, Observation, StrainRecord
+from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
 from .inputs import QS_COARSE, energy_scale, lammps_quote, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
@@ -35,7 +35,7 @@ class QuasiStaticDriver(Driver):
     dt_label = "quasi-static (no timestep)"
 
     def __init__(self, scene: Scene, folder: Path, numerics: Optional[Numerics] = None,
-                 start: Optional[dict] = None, dump: Optional[DumpSpec] = None):
+                 start: Optional[SavedState] = None, dump: Optional[DumpSpec] = None):
         from .numerics import resolve
 
         if scene.protocol.protocol != "quasistatic":
@@ -45,7 +45,7 @@ class QuasiStaticDriver(Driver):
         self.paths = write_inputs(scene, self.folder, standalone=False, numerics=self.num, start=start)
         self.lmp = new_instance()
         self.lmp.file(str(self.paths["input"]))
-        self._eps = 0.0 if start is None else float(start["eps"])
+        self._eps = 0.0 if start is None else start.eps
         self.pushing = True
         self.in_contact = False
         # force tolerance (2-norm over all free nodes): force_tol (default 1e-7) of the push on

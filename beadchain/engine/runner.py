@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import BeadchainError, BudgetExceededError, ParameterError, SimulationError
 from ..model.scene import Scene
-from .driver import Driver, DumpSpec, StrainRecord
+from .driver import Driver, DumpSpec, SavedState, StrainRecord
 from .dynamic import DynamicDriver
 from .inputs import write_inputs
 from .lammps import new_instance
@@ -99,7 +99,8 @@ class LammpsRunner:
         num = resolve(scene)
         Drv = driver_for(scene)
         start = time.perf_counter()
-        begin, target, spec = None, None, None
+        begin: Optional[SavedState] = None
+        target, spec = None, None
         if dump is not None:
             # LAMMPS writes the trajectory under a fixed name inside the run folder; it is moved to
             # the user's path only after the run succeeded (with its sidecar), so a user's path
@@ -107,10 +108,11 @@ class LammpsRunner:
             target = check_output_path(dump["path"], "dump")
             spec = DumpSpec(folder / DUMP_NAME, dump.get("every"))
         elif self.reuse_approach:
-            from .approach import start_for
+            from .approach import approach_for
 
-            begin = start_for(scene)
-            if begin == "no-contact":
+            path = approach_for(scene)
+            begin = path.state_before(scene.D)
+            if path.never_touches(scene.D):
                 dt, limit = Drv.timestep(num)
                 return RunResult(scene=scene, outcome="no-contact", eps_contact=None, eps_snap=None,
                                  eps_decided=None, steps=0, dt=dt, dt_limit=limit,

@@ -221,3 +221,29 @@ def bellini_pitchfork(t: float, T: float, xi_value: float = 1.0):
             D = scipy.optimize.brentq(q_of, a, b, xtol=1e-15 * s, rtol=1e-15)
             return float(D), float(eps_on_p0(D))
     raise RuntimeError("no pitchfork (p = q = 0) found for D in ((t+T)/2, 4 (t+T))")
+
+
+def summary(N: int, t: float | None = None, T: float | None = None, xi_value: float | None = None) -> dict:
+    """What ``beadchain theory`` prints: xi_N and, given t and T, the buckling strains and the
+    Bellini-truss pair from the closed form and from the discriminant.  Bad values raise
+    ParameterError naming the parameter and its range."""
+    from ..errors import ParameterError
+    from .scene import N_MAX, Scene
+
+    if isinstance(N, bool) or not isinstance(N, int) or not 2 <= N <= N_MAX:
+        raise ParameterError("N", N, f"must be an integer in [2, {N_MAX}]")
+    if xi_value is not None and not (0 < xi_value < 100):
+        raise ParameterError("xi", xi_value, "must be in (0, 100)")
+    if (t is None) != (T is None):
+        raise ParameterError("t" if t is None else "T", None, "give both --t and --T, or neither")
+    x = xi(N) if xi_value is None else xi_value
+    out = {"N": N, "xi_N": xi(N), "xi_used": x, "pi2_over_3": math.pi**2 / 3, "bellini_lambda": 0.5 + (x / 2) ** 0.5}
+    if t is not None and T is not None:
+        Scene(t=t, T=T, N=N, D=t + T)  # validates t and T
+        d_num, e_num = bellini_pitchfork(t, T, x)
+        out.update(
+            eps_b_thin=buckling_strain(t, N), eps_b_thick=buckling_strain(T, N),
+            bellini_dstar=bellini_dstar(t, T, x), bellini_eps_star=bellini_eps_star(t, T, x),
+            discriminant_dstar=d_num, discriminant_eps_star=e_num, discriminant_lambda=d_num / (t + T),
+        )
+    return out

@@ -126,14 +126,12 @@ class Evaluator:
             self.pool.shutdown()
 
 
-def find_dstar(t, T: Optional[float] = None, N: Optional[int] = None, tol: float = 1e-4,
-               protocol: Optional[Protocol] = None, Ec: float = 1e4, workers: int = 1,
+def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = None, workers: int = 1,
                guess: Optional[float] = None, cache: Optional[Path] = None, progress=None,
                spread: Optional[float] = None, verify: bool = True) -> DstarResult:
-    """D* for a pair of beams, verified on the case itself.
+    """D* for a :class:`Pair` of beams, verified on the case itself.
 
-    ``t`` is a :class:`Pair` (then T, N and Ec come from it) or the thin thickness.  The
-    search brackets and multi-sections to ``tol`` at ``protocol``'s settings, then checks
+    The search brackets and multi-sections to ``tol`` at ``protocol``'s settings, then checks
     both ends with the push / 10, the rate / 4 and the imperfection / 10
     (:mod:`beadchain.search.convergence`), refining the settings and searching on until every
     check holds.  ``verify=False`` skips the checks (the result says so).
@@ -141,7 +139,8 @@ def find_dstar(t, T: Optional[float] = None, N: Optional[int] = None, tol: float
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
     of runs, not the bracket.
     """
-    pair = t if isinstance(t, Pair) else Pair(t, T, N, Ec)
+    if not isinstance(pair, Pair):
+        raise ParameterError("pair", pair, "must be a beadchain.Pair(t, T, N, Ec)")
     t, T, N = pair.t, pair.T, pair.N
     protocol = protocol or Protocol()
     pair.at(t + T, protocol)  # validates the protocol

@@ -214,7 +214,7 @@ def run_task(task: dict) -> dict:
     os.environ["OMP_NUM_THREADS"] = "1"
     from .. import __version__
     from ..engine.lammps import lammps_version
-    from ..search.dstar import find_dstar
+    from ..search.dstar import Pair, find_dstar
 
     protocol = Protocol(**task["protocol"])
     row = dict(task_key=task["key"], t=task["t"], T=task["T"], N=task["N"], Ec=task["Ec"], tol=task["tol"],
@@ -222,7 +222,7 @@ def run_task(task: dict) -> dict:
                lammps_version=lammps_version())
     start = time.perf_counter()
     try:
-        res = find_dstar(task["t"], task["T"], task["N"], tol=task["tol"], protocol=protocol, Ec=task["Ec"],
+        res = find_dstar(Pair(task["t"], task["T"], task["N"], task["Ec"]), tol=task["tol"], protocol=protocol,
                          workers=1, cache=task.get("cache"))
         if res.status != "converged":
             raise BeadchainError(f"D* {res.dstar:.6g} +- {res.err:.2g} is {res.status}: {res.err_note}")
