@@ -195,10 +195,11 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @click.option("--guess", type=float, default=None, help="First D to try, in ((t+T)/2, 1) (it changes the number of runs, not the result). [default: this model's measured lambda_N x (t+T), data/lambda_measured.json; else (t+T)(1/2 + sqrt(xi_N/2))]")
 @click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). [default: from the first guess's scatter]")
 @click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10, refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
+@click.option("--decide-early/--full-runs", default=True, show_default=True, help="End a run as 'thin' once the thick beam has been pushed back into its own side (the thin beam's snap is then certain), instead of simulating the snap; the rate check always runs in full.")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
 @click.option("--no-cache", is_flag=True, help="Neither read nor write any cache: finished runs and the shared approach phase are computed afresh and kept in memory only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...); progress stays on stderr.")
-def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json, **kw):
+def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_cache, as_json, **kw):
     """Find the critical distance D* for (t, T, N), verified on the case itself.
 
     Brackets D* (the low end gives 'thick', the high end 'thin') and shrinks the bracket by
@@ -228,7 +229,8 @@ def dstar_cmd(tol, workers, guess, spread, verify, cache_path, no_cache, as_json
 
         with disk_cache(not no_cache):
             res = find_dstar(Pair(scene.t, scene.T, scene.N, scene.Ec), tol=tol, protocol=scene.protocol,
-                             workers=workers, guess=guess, cache=cache, progress=progress, spread=spread, verify=verify)
+                             workers=workers, guess=guess, cache=cache, progress=progress, spread=spread, verify=verify,
+                             decide_early=decide_early)
     except BeadchainError as exc:
         _fail(exc)
     if as_json:

@@ -86,7 +86,7 @@ class DynamicDriver(Driver):
         return self._observe()
 
     def touched(self, obs: Observation) -> Observation:
-        cmds = ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(self.num, str(self.paths["series"]))
+        cmds = ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(self.scene, self.num, str(self.paths["series"]))
         cmds.append(f"fix snap all halt {self.num.check_every_after} v_state > 0 error continue message no")
         for cmd in cmds:
             self.lmp.command(cmd)

@@ -175,15 +175,18 @@ def energy_scale(scene: Scene) -> float:
 QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
 
 
-def after_contact(num: Numerics, series: str) -> list:
-    """LAMMPS commands run at first contact, besides removing the push: in dynamics, where the
-    rate after contact differs from the approach rate, the clamp pairs are re-driven at the new
-    rate and the strain variable continues from the contact strain; the samples are taken at
-    the new check interval.  The same list serves the Python driver and the standalone input."""
+def after_contact(scene: Scene, num: Numerics, series: str) -> list:
+    """LAMMPS commands run at first contact, besides removing the push.  With ``decide_early``
+    the thick beam's deflection at contact is kept (the early decision measures from it).  In
+    dynamics, where the rate after contact differs from the approach rate, the clamp pairs are
+    re-driven at the new rate and the strain variable continues from the contact strain; the
+    samples are taken at the new check interval.  The same list serves the Python drivers and
+    the standalone input."""
+    first = ["variable        dthick_c equal ${dthick}"] if scene.protocol.decide_early else []
     if num.protocol != "dynamic" or num.rate == num.approach_rate:
-        return []
+        return first
     r = num.rate
-    return [
+    return first + [
         "variable        eps_c equal ${eps}",
         "variable        t_c equal $(time:%.17g)",
         "unfix           drive_lo",
@@ -242,7 +245,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         table_points=TABLE_POINTS,
         check_every=num.check_every,
         check_after=num.check_every_after,
-        after_contact=after_contact(num, files["series"]),
+        after_contact=after_contact(scene, num, files["series"]),
         qs=dict(coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,

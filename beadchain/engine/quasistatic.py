@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import QS_COARSE, energy_scale, lammps_quote, write_inputs
+from .inputs import QS_COARSE, after_contact, energy_scale, lammps_quote, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 from .result import STATE_CODES
@@ -146,6 +146,8 @@ class QuasiStaticDriver(Driver):
 
     def touched(self, obs: Observation) -> Observation:
         self.in_contact = True
+        for cmd in after_contact(self.scene, self.num, str(self.paths["series"])):
+            self.lmp.command(cmd)
         self.remove_push()
         self.relax()
         self.de = self.coarse

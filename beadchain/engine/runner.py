@@ -106,6 +106,9 @@ class LammpsRunner:
             # the user's path only after the run succeeded (with its sidecar), so a user's path
             # never passes through the LAMMPS parser and a failed run leaves no stale pair behind
             target = check_output_path(dump["path"], "dump")
+            if scene.protocol.decide_early:
+                raise ParameterError("decide_early", True, "a trajectory shows the whole run: give decide_early=False "
+                                                           "with a dump (an early-decided run stops before the snap)")
             spec = DumpSpec(folder / DUMP_NAME, dump.get("every"))
         elif self.reuse_approach:
             from .approach import approach_for

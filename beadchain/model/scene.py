@@ -78,6 +78,11 @@ class Protocol:
               mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
               imperfection would, so that no run rides a symmetric branch past the point
               where it loses stability.  0 gives an exactly symmetric run.
+    decide_early  end a run as 'thin' as soon as the thin beam's snap is certain: once, after
+              first contact, the thick beam has been pushed back into its own side past its
+              deflection at contact by its flip threshold (half its free buckled deflection).
+              Such a run gives the outcome and eps_c of the full run but no eps_s (the snap
+              is not simulated).  D* searches use it; their rate check runs in full.
     """
 
     rate: Optional[float] = None
@@ -94,8 +99,11 @@ class Protocol:
     protocol: str = "dynamic"
     force_tol: float = 1e-7
     imperfection: float = DEFAULT_IMPERFECTION
+    decide_early: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.decide_early, bool):
+            raise ParameterError("decide_early", self.decide_early, "must be True or False")
         _finite("rate", self.rate, allow_none=True)
         _finite("rate_factor", self.rate_factor)
         if not RATE_FACTOR_RANGE[0] <= self.rate_factor <= RATE_FACTOR_RANGE[1]:

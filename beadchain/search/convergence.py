@@ -9,7 +9,8 @@ when each setting is moved toward it.  The checks, at both ends:
 
 - ``push``: the push / 10;
 - ``rate``: the strain rate after contact / 4 (the approach before contact, shared by every
-  D, is kept; quasi-static protocol: the strain step / 4);
+  D, is kept; quasi-static protocol: the strain step / 4), run in full (no early decision,
+  so the check also sees an early decision that the full run would not make);
 - ``imperfection``: the antisymmetric imperfection / 10 (a run without one is checked
   with the default one instead).
 
@@ -84,10 +85,10 @@ def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
         return p.replace(push=p.push / PUSH_FACTOR)
     if setting == "rate":
         if p.protocol == "quasistatic":
-            return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR)
+            return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR, decide_early=False)
         if p.rate is not None:
-            return p.replace(rate=p.rate / RATE_FACTOR)
-        return p.replace(rate_factor=p.rate_factor / RATE_FACTOR,
+            return p.replace(rate=p.rate / RATE_FACTOR, decide_early=False)
+        return p.replace(rate_factor=p.rate_factor / RATE_FACTOR, decide_early=False,
                          approach_rate_factor=p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor)
     return p.replace(imperfection=p.imperfection / IMPERFECTION_FACTOR if p.imperfection > 0 else DEFAULT_IMPERFECTION)
 
@@ -117,9 +118,10 @@ def refine(p: Protocol, flipped: Sequence[str], check_strain: float) -> Protocol
         moves.append("rate")
     if "imperfection" in flipped and (p.imperfection == 0 or p.protocol == "quasistatic"):
         moves.append("imperfection")
+    early = p.decide_early  # the rate check runs in full; the refined search keeps its own choice
     for setting in moves:
         p = _moved(p, setting, check_strain)
-    return p
+    return p.replace(decide_early=early)
 
 
 @dataclass

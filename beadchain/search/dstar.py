@@ -128,7 +128,7 @@ class Evaluator:
 
 def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = None, workers: int = 1,
                guess: Optional[float] = None, cache: Optional[Path] = None, progress=None,
-               spread: Optional[float] = None, verify: bool = True) -> DstarResult:
+               spread: Optional[float] = None, verify: bool = True, decide_early: bool = True) -> DstarResult:
     """D* for a :class:`Pair` of beams, verified on the case itself.
 
     The search brackets and multi-sections to ``tol`` at ``protocol``'s settings, then checks
@@ -137,12 +137,14 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     check holds.  ``verify=False`` skips the checks (the result says so).
 
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
-    of runs, not the bracket.
+    of runs, not the bracket.  ``decide_early`` (default) ends thin-side runs as soon as the thin
+    beam's snap is certain (:class:`Protocol`); the rate check runs in full, so an early
+    decision the full run would not make shows there.
     """
     if not isinstance(pair, Pair):
         raise ParameterError("pair", pair, "must be a beadchain.Pair(t, T, N, Ec)")
     t, T, N = pair.t, pair.T, pair.N
-    protocol = protocol or Protocol()
+    protocol = (protocol or Protocol()).replace(decide_early=decide_early)
     pair.at(t + T, protocol)  # validates the protocol
     dmin = 0.5 * (t + T) * (1.0 + 1e-6)
     check_tol(tol, dmin)
