@@ -34,25 +34,20 @@ def _assert_same(full, early):
 
 
 # D just below and just above this model's D* (data/results/regimes.md: N = 2 (0.026, 0.072)
-# 0.118261, N = 4 (0.026, 0.072) 0.122923), so the thick side near D*, where a false early
-# call would be made if anywhere, is covered
+# 0.118261, (0.02, 0.1) 0.144911; N = 4 (0.026, 0.072) 0.122923; N = 62 (0.015, 0.09) 0.161272,
+# (0.02, 0.03) at the default rate between 0.0730 and 0.0745), so the thick side near D*, where
+# a false early call would be made if anywhere, is covered; the long ones under -m slow
+_slow = pytest.mark.slow
+
+
 @pytest.mark.parametrize("N,t,T,D,expected", [
     (2, 0.026, 0.072, 0.1180, "thick"), (2, 0.026, 0.072, 0.1186, "thin"),
     (4, 0.026, 0.072, 0.1226, "thick"), (4, 0.026, 0.072, 0.1232, "thin"),
+    pytest.param(2, 0.02, 0.1, 0.1447, "thick", marks=_slow), pytest.param(2, 0.02, 0.1, 0.1451, "thin", marks=_slow),
+    pytest.param(62, 0.015, 0.09, 0.1610, "thick", marks=_slow), pytest.param(62, 0.015, 0.09, 0.1615, "thin", marks=_slow),
+    pytest.param(62, 0.02, 0.03, 0.0730, "thick", marks=_slow), pytest.param(62, 0.02, 0.03, 0.0745, "thin", marks=_slow),
 ])
 def test_early_decision_equals_the_full_run_dynamic(N, t, T, D, expected):
-    full, early = _pair_runs(t, T, N, D)
-    assert full.outcome == expected
-    _assert_same(full, early)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("N,t,T,D,expected", [
-    (2, 0.02, 0.1, 0.1447, "thick"), (2, 0.02, 0.1, 0.1451, "thin"),
-    (62, 0.015, 0.09, 0.1610, "thick"), (62, 0.015, 0.09, 0.1615, "thin"),
-    (62, 0.02, 0.03, 0.0730, "thick"), (62, 0.02, 0.03, 0.0745, "thin"),
-])
-def test_early_decision_equals_the_full_run_long(N, t, T, D, expected):
     full, early = _pair_runs(t, T, N, D)
     assert full.outcome == expected
     _assert_same(full, early)
