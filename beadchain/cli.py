@@ -265,7 +265,8 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
 @click.option("--rate-factor", type=float, default=Protocol.rate_factor, show_default=True, help="See `beadchain run --help`.")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="Run cache shared by the tasks. [default: beside the database]")
 @click.option("--progress/--no-progress", default=True, help="Progress bar on stderr (tasks done, running, ETA).")
-def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, Ec, protocol, rate_factor, cache_path, progress):
+@click.option("--json", "as_json", is_flag=True, help="Print the summary and every task of the database as one JSON object.")
+def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, Ec, protocol, rate_factor, cache_path, progress, as_json):
     """D* for every (t, T) pair and every N, into a SQLite database; safe to interrupt and rerun.
 
     Each (t, T, N) is one task (a D* search as in `beadchain dstar`), run on a dask
@@ -286,6 +287,22 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
         summary = run_sweep(tasks, db_path, workers=workers, scheduler=scheduler, progress=progress)
     except BeadchainError as exc:
         _fail(exc)
+    from .study.sweep import read_rows
+
+    rows = sorted(read_rows(db_path), key=lambda r: (r["N"], r["t"], r["T"]))
+    if as_json:
+        click.echo(json.dumps(dict(summary=summary, tasks=[dict(r, **{"lambda": r["dstar"] / (r["t"] + r["T"])
+                                                                    if r.get("dstar") is not None else None})
+                                                           for r in rows])))
+        return
+    click.echo(f"{'N':>4} {'t':>8} {'T':>8} {'D*':>10} {'err':>8} {'lambda':>8} {'runs':>5} {'wall s':>8}  status")
+    for r in rows:
+        if r.get("dstar") is not None:
+            click.echo(f"{r['N']:>4} {r['t']:>8g} {r['T']:>8g} {r['dstar']:>10.6f} {r['err']:>8.1e} "
+                       f"{r['dstar'] / (r['t'] + r['T']):>8.4f} {r['runs']:>5} {r['wall_s']:>8.1f}  {r['status']}")
+        else:
+            click.echo(f"{r['N']:>4} {r['t']:>8g} {r['T']:>8g} {'-':>10} {'-':>8} {'-':>8} {'-':>5} "
+                       f"{(r.get('wall_s') or 0):>8.1f}  {r['status']}: {' '.join(str(r.get('message') or '').split())[:120]}")
     click.echo(f"tasks {summary['total']}: {summary['skipped']} already finished, {summary['finished']} run now "
                f"({summary['failed']} without a clean D*)" + (f", wall {summary['wall_s']:.1f} s" if "wall_s" in summary else ""))
 
@@ -315,13 +332,31 @@ def fit_cmd(db_path, max_sum, out_dir, include_unclean, as_json):
         for N, f in fits.items():
             ref = paper["bead_chain"].get(str(N))
             refs = f"{ref['lambda']} +- {ref['err']}" if ref else "-"
-            click.echo(f"{N:>4} {f['n']:>3} {f['lam']:>9.4f} {f['se']:>8.4f} {f['scatter']:>8.4f} {f['excluded_unclean']:>11}   {refs}")
+            click.echo(f"{N:>4} {f['n']:>3} {f['lambda']:>9.4f} {f['se']:>8.4f} {f['scatter']:>8.4f} {f['excluded_unclean']:>11}   {refs}")
+        click.echo("by T/t band (weighted by each D*'s err):")
+        for N, f in fits.items():
+            for b in f["by_ratio"]:
+                hi = f"{b['ratio_max']:g}" if b["ratio_max"] is not None else "inf"
+                click.echo(f"{N:>4}  T/t in [{b['ratio_min']:g}, {hi}): n = {b['n']:>2}, lambda = {b['lambda']:.4f} +- {b['se']:.4f}")
         click.echo(f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
                    f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}")
     if out_dir:
         rows = [r for r in read_rows(db_path) if r["status"] == "ok"]
         for k, v in lambda_figures(rows, fits, paper, Path(out_dir), max_sum).items():
             click.echo(f"figure {v}", err=as_json)
+
+
+@main.command("export")
+@click.option("--db", "db_path", type=click.Path(exists=True, dir_okay=False), required=True, help="Database written by `beadchain sweep`.")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False), required=True, help="CSV file to write (columns N,t,T,dstar,err,lambda first, then the bracket, strains, costs and versions).")
+def export_cmd(db_path, csv_path):
+    """Every task of a sweep database as one CSV file."""
+    from .engine.runner import check_output_path
+    from .study.sweep import check_database, export_csv
+
+    check_database(db_path)
+    n = export_csv(db_path, check_output_path(csv_path, "csv"))
+    click.echo(f"wrote {n} tasks to {csv_path}")
 
 
 @main.command("inspect")

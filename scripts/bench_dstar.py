@@ -64,7 +64,7 @@ def main():
             for mode, _ in modes:
                 res = last[mode]
                 w = walls[mode]
-                rows.append(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, err=res.err, status=res.status, lam=res.lam,
+                rows.append(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, err=res.err, status=res.status, **{'lambda': res.lam},
                                  runs=len(res.runs), rounds=res.rounds, wall_s=statistics.median(w),
                                  wall_min=min(w), wall_max=max(w), goal_s=GOALS.get(N), cores=os.cpu_count(),
                                  full_over_early=(statistics.median(walls["full"]) / statistics.median(walls["early"])

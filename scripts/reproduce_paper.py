@@ -55,7 +55,7 @@ def main():
              "|---|---|---|---|---|---|"]
     for N, f in fits.items():
         ref = paper["bead_chain"].get(str(N))
-        lines.append(f"| {N} | {f['n']} | {f['lam']:.4f} | {f['se']:.4f} | {f['scatter']:.4f} | "
+        lines.append(f"| {N} | {f['n']} | {f['lambda']:.4f} | {f['se']:.4f} | {f['scatter']:.4f} | "
                      + (f"{ref['lambda']} +- {ref['err']} |" if ref else "- |"))
     lines += ["", f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
               f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}",

@@ -124,15 +124,15 @@ def report(jsonl: Path, md: Path):
         if rf == 0.0:  # quasi-static: no extrapolation
             f0 = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar_sweep"] for r in sub])
             f1 = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar"] for r in sub])
-            lines.append(f"| {N} | quasi-static | {len(sub)} | {f0['lam']:.4f} +- {f0['se']:.4f} | "
-                         f"{f1['lam']:.4f} +- {f1['se']:.4f} | - |")
+            lines.append(f"| {N} | quasi-static | {len(sub)} | {f0['lambda']:.4f} +- {f0['se']:.4f} | "
+                         f"{f1['lambda']:.4f} +- {f1['se']:.4f} | - |")
             continue
         sums = [r["t"] + r["T"] for r in sub]
         f0 = fit_lambda(sums, [r["dstar_sweep"] for r in sub])
         f1 = fit_lambda(sums, [r["dstar"] for r in sub])
         fx = fit_lambda(sums, [r["dstar"] - rf * (r["dstar_sweep"] - r["dstar"]) / (r0 - rf) for r in sub])
-        lines.append(f"| {N} | {rf:g} | {len(sub)} | {f0['lam']:.4f} +- {f0['se']:.4f} | {f1['lam']:.4f} +- {f1['se']:.4f} | "
-                     f"{fx['lam']:.4f} +- {fx['se']:.4f} |")
+        lines.append(f"| {N} | {rf:g} | {len(sub)} | {f0['lambda']:.4f} +- {f0['se']:.4f} | {f1['lambda']:.4f} +- {f1['se']:.4f} | "
+                     f"{fx['lambda']:.4f} +- {fx['se']:.4f} |")
     for N in sorted({r["N"] for r in recs}):
         best = {}
         for r in recs:  # per clean pair: quasi-static where measured, else the slowest rate
@@ -146,7 +146,7 @@ def report(jsonl: Path, md: Path):
             f = fit_lambda([r["t"] + r["T"] for r in sub], [r["dstar"] for r in sub])
             nq = sum(rank == -1.0 for rank, _ in best.values())
             lines += ["", f"N = {N}, every clean pair at its most converged D* ({nq} quasi-static, the rest at the slowest "
-                      f"rate): lambda = {f['lam']:.4f} +- {f['se']:.4f} over {f['n']} pairs; D*/(t+T) by T/t: "
+                      f"rate): lambda = {f['lambda']:.4f} +- {f['se']:.4f} over {f['n']} pairs; D*/(t+T) by T/t: "
                       + ", ".join(f"{r['T'] / r['t']:.3g}: {r['dstar'] / (r['t'] + r['T']):.4f}"
                                   for r in sorted(sub, key=lambda r: r["T"] / r["t"]))]
     lines += ["", "| N | rate_factor | t | T | D* sweep | D*(r) | shift | stated error | clean |", "|---|---|---|---|---|---|---|---|---|"]

@@ -267,7 +267,10 @@ def test_unwritable_outputs(tmp_path):
                               "--no-progress"), "db")
 
 
-def test_bad_scheduler_address(tmp_path):
+def test_bad_scheduler_address(tmp_path, monkeypatch):
+    from beadchain.study import sweep
+
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", "1s")  # the message, not the wait, is under test
     r = cli("sweep", "--N", "2", "--grid", "t=0.02:0.02:1,T=0.04:0.04:1", "--db", tmp_path / "r.sqlite",
             "--scheduler", "tcp://127.0.0.1:1", "--no-progress")
     assert_one_line_error(r, "scheduler")

@@ -35,10 +35,10 @@ def test_fit_on_synthetic_data_recovers_lambda():
     s = rng.uniform(0.03, 0.15, 40)
     d = 1.4 * s + rng.normal(0, 1e-4, 40)
     f = fit_lambda(s, d)
-    assert f["lam"] == pytest.approx(1.4, abs=4 * f["se"])
+    assert f["lambda"] == pytest.approx(1.4, abs=4 * f["se"])
     assert 0 < f["se"] < 1e-3 and f["n"] == 40
     exact = fit_lambda(s, 1.25 * s)
-    assert exact["lam"] == pytest.approx(1.25, rel=1e-12) and exact["se"] < 1e-12
+    assert exact["lambda"] == pytest.approx(1.25, rel=1e-12) and exact["se"] < 1e-12
 
 
 WRITER = r"""
@@ -145,3 +145,67 @@ def test_local_cluster_sweep_resumes_after_kill(tmp_path):
     assert all(r["lammps_version"] and r["beadchain_version"] == bc.__version__ for r in rows)
     again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert "4 already finished, 0 run now" in again.stdout
+
+
+def test_weighted_fit_by_ratio_band_recovers_each_bands_lambda(tmp_path):
+    """Synthetic D* with lambda 1.46 below T/t 1.55 and 1.52 above 2, each with its err: the
+    weighted fit gives each band's lambda within its se, and the overall lambda lies between."""
+    from beadchain.study.sweep import fit_db
+
+    rng = np.random.default_rng(3)
+    db = tmp_path / "r.sqlite"
+    conn = connect(db)
+    i = 0
+    for lam, ratios in ((1.46, np.linspace(1.2, 1.5, 7)), (1.52, np.linspace(2.0, 4.4, 7))):
+        for ratio in ratios:
+            t = rng.uniform(0.01, 0.03)
+            T = ratio * t
+            err = rng.uniform(3e-5, 1.2e-4)
+            d = lam * (t + T) + rng.normal(0, err)
+            write_row(conn, dict(fake_row(i, t, T), dstar=d, err=err, lo=d - err, hi=d + err, clean=1))
+            i += 1
+    # an outlier with a huge err must hardly move the weighted fit
+    write_row(conn, dict(fake_row(99, 0.02, 0.025), dstar=2.0 * 0.045, err=0.05, clean=1))
+    conn.close()
+    f = fit_db(db)[2]
+    assert f["weighted"] and f["n"] == 15
+    bands = {b["ratio_min"]: b for b in f["by_ratio"]}
+    assert bands[1.0]["lambda"] == pytest.approx(1.46, abs=4 * bands[1.0]["se"] + 1e-4)
+    assert bands[2.0]["lambda"] == pytest.approx(1.52, abs=4 * bands[2.0]["se"] + 1e-4)
+    assert bands[1.0]["n"] == 8 and bands[2.0]["n"] == 7 and 1.55 not in bands  # no pair in [1.55, 2)
+    assert 1.46 < f["lambda"] < 1.52
+    assert f["chi2_red"] > 10  # one line does not describe two bands
+
+
+def test_export_csv_and_sweep_json(tmp_path):
+    import csv
+    import json
+
+    from click.testing import CliRunner
+
+    from beadchain.cli import main
+
+    db = tmp_path / "r.sqlite"
+    conn = connect(db)
+    write_row(conn, dict(fake_row(1, 0.02, 0.04), dstar=0.0725, err=6e-5))
+    write_row(conn, dict(fake_row(2, 0.02, 0.03), status="no-dstar", message="push-dependent", dstar=None))
+    conn.close()
+    r = CliRunner().invoke(main, ["export", "--db", str(db), "--csv", str(tmp_path / "out.csv")])
+    assert r.exit_code == 0, r.output
+    rows = list(csv.DictReader(open(tmp_path / "out.csv")))
+    assert list(rows[0])[:6] == ["N", "t", "T", "dstar", "err", "lambda"]
+    ok = [x for x in rows if x["dstar"]]
+    assert len(rows) == 2 and float(ok[0]["lambda"]) == pytest.approx(0.0725 / 0.06)
+    # a sweep whose one task is finished runs nothing and lists the database: as JSON and as a table
+    key = make_tasks([(0.02, 0.04)], [2], 1e-4, bc.Protocol(), 1e4, None)[0]["key"]
+    conn = connect(db)
+    write_row(conn, dict(fake_row(3, 0.02, 0.04), task_key=key, dstar=0.0726, err=5e-5))
+    conn.close()
+    args = ["sweep", "--N", "2", "--grid", "t=0.02:0.02:1,T=0.04:0.04:1", "--db", str(db), "--no-progress"]
+    r = CliRunner().invoke(main, args + ["--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["summary"]["skipped"] == 1 and d["summary"]["finished"] == 0 and len(d["tasks"]) == 3
+    assert sorted(t["lambda"] for t in d["tasks"] if t["lambda"]) == pytest.approx([0.0725 / 0.06, 0.0726 / 0.06])
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 0 and "0.072600" in r.output and "push-dependent" in r.output

@@ -146,8 +146,8 @@ def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> 
         grid = np.linspace(0, max(s.max(), max_sum) * 1.05, 50)
         if N in fits:
             f = fits[N]
-            ax.plot(grid, f["lam"] * grid, "-", color="tab:blue", lw=1,
-                    label=f"fit lambda = {f['lam']:.4f} +- {f['se']:.4f}")
+            ax.plot(grid, f["lambda"] * grid, "-", color="tab:blue", lw=1,
+                    label=f"fit lambda = {f['lambda']:.4f} +- {f['se']:.4f}")
         ref = paper.get("bead_chain", {}).get(str(N))
         if ref:
             ax.plot(grid, ref["lambda"] * grid, "--", color="k", lw=1, label=f"paper lambda = {ref['lambda']}")

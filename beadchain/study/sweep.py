@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import json
+import math
 import os
 import sqlite3
 import time
@@ -251,6 +252,9 @@ def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: 
     return tasks
 
 
+SCHEDULER_TIMEOUT = "10s"  # how long --scheduler is tried before it counts as unreachable
+
+
 def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: Optional[str] = None,
               progress: bool = True) -> dict:
     """Run the unfinished tasks on dask, writing each finished one to the database."""
@@ -268,7 +272,7 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
     cluster = None
     if scheduler:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except Exception as exc:  # dask raises OSError, TimeoutError or ValueError for a bad address
             conn.close()
             raise ParameterError("scheduler", scheduler, f"no dask scheduler reachable there ({type(exc).__name__}: "
@@ -316,23 +320,52 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
 # the lambda fit
 # ----------------------------------------------------------------------------
 
-def fit_lambda(sums: np.ndarray, dstars: np.ndarray) -> dict:
-    """Least squares through the origin, D* = lambda (t + T)."""
+RATIO_BANDS = ((1.0, 1.55), (1.55, 2.0), (2.0, 4.5), (4.5, math.inf))  # T/t bands of `fit`: [min, max)
+
+
+def fit_lambda(sums, dstars, errs=None) -> dict:
+    """Least squares through the origin, D* = lambda (t + T), weighted by 1/err^2 where every
+    D* has its measured err (unweighted otherwise).
+
+    ``se`` is the standard error of lambda from the weighted residuals (the scatter about the
+    line, so a lambda that varies with T/t shows up in it); ``se_measured`` the one the errs
+    alone give; ``chi2_red`` the reduced chi^2 (much above 1: the line does not describe
+    the D* within their errors)."""
     s = np.asarray(sums, dtype=float)
     d = np.asarray(dstars, dtype=float)
     n = len(s)
     if n < 2:
         raise BeadchainError(f"a lambda fit needs at least 2 points below the cut, got {n}")
-    lam = float(np.sum(s * d) / np.sum(s * s))
+    e = None if errs is None else np.asarray([np.nan if x is None else x for x in errs], dtype=float)
+    weighted = e is not None and bool(np.all(np.isfinite(e) & (e > 0)))
+    w = 1.0 / e**2 if weighted else np.ones(n)
+    lam = float(np.sum(w * s * d) / np.sum(w * s * s))
     resid = d - lam * s
-    sigma2 = float(np.sum(resid**2) / (n - 1))
-    se = float(np.sqrt(sigma2 / np.sum(s * s)))
+    chi2 = float(np.sum(w * resid**2) / (n - 1))
+    se = float(np.sqrt(chi2 / np.sum(w * s * s)))
     ratios = d / s
-    return dict(lam=lam, se=se, n=n, scatter=float(np.std(ratios, ddof=1)), rms_resid=float(np.sqrt(sigma2)))
+    out = {"lambda": lam, "se": se, "n": n, "weighted": weighted, "scatter": float(np.std(ratios, ddof=1)),
+           "rms_resid": float(np.sqrt(np.mean(resid**2)))}
+    if weighted:
+        out.update(se_measured=float(1.0 / np.sqrt(np.sum(w * s * s))), chi2_red=chi2)
+    return out
+
+
+def fit_by_ratio(rows: Sequence[dict], bands=RATIO_BANDS) -> List[dict]:
+    """lambda per T/t band (bands with 2 or more D*), each {ratio_min, ratio_max, lambda, se, n}."""
+    out = []
+    for lo, hi in bands:
+        sel = [r for r in rows if lo <= r["T"] / r["t"] < hi]
+        if len(sel) >= 2:
+            f = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel], [r.get("err") for r in sel])
+            out.append(dict(ratio_min=lo, ratio_max=None if math.isinf(hi) else hi, **{k: f[k] for k in ("lambda", "se", "n")},
+                            ratio_lo=min(r["T"] / r["t"] for r in sel), ratio_hi=max(r["T"] / r["t"] for r in sel)))
+    return out
 
 
 def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
-    """lambda_N per N over t + T < max_sum; by default over clean D* only (see DstarResult.clean)."""
+    """lambda_N per N over t + T < max_sum, weighted by each D*'s err, overall and per T/t band
+    (``by_ratio``); by default over clean D* only (see DstarResult.clean)."""
     rows = [r for r in read_rows(db) if r["status"] == "ok"]
     if not rows:
         raise BeadchainError(f"no finished task with a D* in {db}")
@@ -341,13 +374,33 @@ def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
         below = [r for r in rows if r["N"] == N and r["t"] + r["T"] < max_sum]
         sel = below if include_unclean else [r for r in below if r.get("clean", 1)]
         if len(sel) >= 2:
-            out[N] = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel])
+            out[N] = fit_lambda([r["t"] + r["T"] for r in sel], [r["dstar"] for r in sel], [r.get("err") for r in sel])
             out[N]["excluded_unclean"] = len(below) - len(sel)
+            out[N]["by_ratio"] = fit_by_ratio(sel)
     if not out:
         counts = ", ".join(f"N = {N}: {sum(1 for r in rows if r['N'] == N and r['t'] + r['T'] < max_sum)}"
                            for N in sorted({r["N"] for r in rows}))
         raise BeadchainError(f"no N has the 2 or more D* below t + T = {max_sum} that a lambda fit needs ({counts})")
     return out
+
+
+EXPORT_COLUMNS = ["N", "t", "T", "dstar", "err", "lambda", "lo", "hi", "status", "clean", "eps_contact_lo",
+                  "eps_contact_hi", "eps_snap_lo", "eps_snap_hi", "eps_b_thick", "runs", "wall_s", "tol", "Ec",
+                  "protocol", "message", "beadchain_version", "lammps_version", "finished_at"]
+
+
+def export_csv(db, path) -> int:
+    """Every task of a sweep database as CSV (columns N,t,T,dstar,err first); returns the rows written."""
+    import csv
+
+    rows = sorted(read_rows(db), key=lambda r: (r["N"], r["t"], r["T"]))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=EXPORT_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            lam = r["dstar"] / (r["t"] + r["T"]) if r.get("dstar") is not None else None
+            w.writerow({**r, "lambda": lam})
+    return len(rows)
 
 
 def paper_reference() -> dict:
