@@ -209,3 +209,25 @@ def test_export_csv_and_sweep_json(tmp_path):
     assert sorted(t["lambda"] for t in d["tasks"] if t["lambda"]) == pytest.approx([0.0725 / 0.06, 0.0726 / 0.06])
     r = CliRunner().invoke(main, args)
     assert r.exit_code == 0 and "0.072600" in r.output and "push-dependent" in r.output
+
+
+def test_fit_json_and_figures(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from beadchain.cli import main
+
+    db = tmp_path / "r.sqlite"
+    conn = connect(db)
+    for i, (t, T) in enumerate([(0.02, 0.025), (0.03, 0.04), (0.02, 0.06), (0.02, 0.08)]):
+        write_row(conn, dict(fake_row(i, t, T), N=4, dstar=1.2 * (t + T) * (1 + 0.01 * i), err=5e-5, clean=1))
+    conn.close()
+    r = CliRunner().invoke(main, ["fit", "--db", str(db), "--json", "--out", str(tmp_path / "figs")])
+    assert r.exit_code == 0, r.output
+    f = json.loads(r.output.splitlines()[0])["fits"]["4"]  # figure names follow on stderr
+    assert {"lambda", "se", "n", "by_ratio"} <= set(f) and "lam" not in f
+    assert [(b["ratio_min"], b["n"]) for b in f["by_ratio"]] == [(1.0, 2), (2.0, 2)]
+    for stem in ("dstar_vs_sum", "lambda_collapse", "dstar_plane"):
+        for ext in ("png", "pdf"):
+            assert (tmp_path / "figs" / f"{stem}.{ext}").stat().st_size > 1000

@@ -124,53 +124,80 @@ def pitchfork_figure(trajs, labels, out: Path) -> Path:
 
 
 def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> dict:
-    """D* against t + T per N with the fit and the paper's line (Fig. 4b-d), and D* over the
-    (t, T) plane (Fig. 4a); PNG and PDF."""
-    plt = _plt()
-    out.mkdir(parents=True, exist_ok=True)
+    """D* against t + T per N with the fit and the paper's line (Fig. 4b-d), the collapse
+    D*/(t+T) against T/t for every N with error bars, the paper's lambda_N, the Bellini-truss
+    value and FEM, and D* over the (t, T) plane (Fig. 4a); PNG and PDF each."""
+    from ..model import theory
+    from . import style
+
+    plt = style.pyplot()
     Ns = sorted({r["N"] for r in rows})
     paths = {}
-    fig, axes = plt.subplots(1, len(Ns), figsize=(4 * len(Ns), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(Ns), figsize=(3.4 * len(Ns), 3.0), squeeze=False)
     for ax, N in zip(axes[0], Ns):
         sel = [r for r in rows if r["N"] == N]
         s = np.array([r["t"] + r["T"] for r in sel])
         d = np.array([r["dstar"] for r in sel])
+        e = np.array([r.get("err") or 0.0 for r in sel])
         clean = np.array([bool(r.get("clean", 1)) for r in sel])
         fitted = (s < max_sum) & clean
-        ax.plot(s[fitted], d[fitted], "o", color="tab:blue", label="this model (fitted)")
+        c = style.color(N)
+        ax.errorbar(s[fitted], d[fitted], yerr=e[fitted], fmt="o", color=c, label="this model (fitted)")
         if np.any(~clean):
-            ax.plot(s[~clean], d[~clean], "o", mfc="none", color="gray", label="contact before thick buckles (not fitted)")
+            ax.errorbar(s[~clean], d[~clean], yerr=e[~clean], fmt="o", mfc="none", color="gray",
+                        label="contact before thick buckles (not fitted)")
         if np.any(clean & (s >= max_sum)):
-            ax.plot(s[clean & (s >= max_sum)], d[clean & (s >= max_sum)], "s", mfc="none", color="tab:blue",
-                    label=f"t+T >= {max_sum} (not fitted)")
+            ax.plot(s[clean & (s >= max_sum)], d[clean & (s >= max_sum)], "s", mfc="none", color=c,
+                    label=rf"$t+T \geq {max_sum}$ (not fitted)")
         grid = np.linspace(0, max(s.max(), max_sum) * 1.05, 50)
         if N in fits:
             f = fits[N]
-            ax.plot(grid, f["lambda"] * grid, "-", color="tab:blue", lw=1,
-                    label=f"fit lambda = {f['lambda']:.4f} +- {f['se']:.4f}")
+            ax.plot(grid, f["lambda"] * grid, "-", color=c, lw=1,
+                    label=rf"fit $\lambda$ = {f['lambda']:.4f} $\pm$ {f['se']:.4f}")
         ref = paper.get("bead_chain", {}).get(str(N))
         if ref:
-            ax.plot(grid, ref["lambda"] * grid, "--", color="k", lw=1, label=f"paper lambda = {ref['lambda']}")
-        ax.set_xlabel("t + T")
-        ax.set_ylabel("D*")
-        ax.set_title(f"N = {N}")
-        ax.legend(fontsize=7)
+            ax.plot(grid, ref["lambda"] * grid, "--", color="k", lw=1, label=rf"paper $\lambda$ = {ref['lambda']}")
+        ax.set_xlabel(style.SUM)
+        ax.set_ylabel(style.DSTAR)
+        ax.set_title(f"$N$ = {N}")
+        ax.legend()
     fig.tight_layout()
-    for ext in ("png", "pdf"):
-        paths[f"dstar_vs_sum.{ext}"] = out / f"dstar_vs_sum.{ext}"
-        fig.savefig(paths[f"dstar_vs_sum.{ext}"], dpi=130)
+    paths.update(style.save(fig, out, "dstar_vs_sum"))
     plt.close(fig)
-    fig, axes = plt.subplots(1, len(Ns), figsize=(4 * len(Ns), 3.6), squeeze=False)
+
+    fig, ax = plt.subplots(figsize=(5.0, 3.4))
+    for N in Ns:
+        sel = [r for r in rows if r["N"] == N and bool(r.get("clean", 1))]
+        ratio = np.array([r["T"] / r["t"] for r in sel])
+        lam = np.array([r["dstar"] / (r["t"] + r["T"]) for r in sel])
+        e = np.array([(r.get("err") or 0.0) / (r["t"] + r["T"]) for r in sel])
+        c = style.color(N)
+        ax.errorbar(ratio, lam, yerr=e, fmt="o", color=c, label=f"$N$ = {N}")
+        ref = paper.get("bead_chain", {}).get(str(N))
+        if ref:
+            ax.axhline(ref["lambda"], ls="--", lw=0.8, color=c)
+        ax.axhline(0.5 + (theory.xi(N) / 2) ** 0.5, ls=":", lw=0.8, color=c)
+    fem = paper.get("fem")
+    if fem:
+        ax.axhline(fem["lambda"], ls="-.", lw=0.8, color="k", label=f"FEM {fem['lambda']}")
+    ax.plot([], [], "k--", lw=0.8, label="paper, bead chains")
+    ax.plot([], [], "k:", lw=0.8, label=r"Bellini truss $1/2 + \sqrt{\xi_N/2}$")
+    ax.set_xlabel(style.RATIO)
+    ax.set_ylabel(style.LAMBDA)
+    ax.legend(ncol=2)
+    fig.tight_layout()
+    paths.update(style.save(fig, out, "lambda_collapse"))
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(Ns), figsize=(3.4 * len(Ns), 3.0), squeeze=False)
     for ax, N in zip(axes[0], Ns):
         sel = [r for r in rows if r["N"] == N]
-        sc = ax.scatter([r["t"] for r in sel], [r["T"] for r in sel], c=[r["dstar"] for r in sel], cmap="viridis", s=60)
-        fig.colorbar(sc, ax=ax, label="D*")
-        ax.set_xlabel("t")
-        ax.set_ylabel("T")
-        ax.set_title(f"N = {N}")
+        sc = ax.scatter([r["t"] for r in sel], [r["T"] for r in sel], c=[r["dstar"] for r in sel], cmap="viridis", s=40)
+        fig.colorbar(sc, ax=ax, label=style.DSTAR)
+        ax.set_xlabel(r"$t\,/\,L$")
+        ax.set_ylabel(r"$T\,/\,L$")
+        ax.set_title(f"$N$ = {N}")
     fig.tight_layout()
-    for ext in ("png", "pdf"):
-        paths[f"dstar_plane.{ext}"] = out / f"dstar_plane.{ext}"
-        fig.savefig(paths[f"dstar_plane.{ext}"], dpi=130)
+    paths.update(style.save(fig, out, "dstar_plane"))
     plt.close(fig)
     return paths
