@@ -10,7 +10,7 @@ Entry points:
 Layout: model/ (what is simulated), engine/ (how LAMMPS runs it), search/ (D* from runs),
 study/ (sweeps and fits over many pairs), analysis/ (trajectories and figures).
 """
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402,F401
 
 from .errors import BeadchainError, ParameterError, SimulationError  # noqa: E402
 from .model.scene import Protocol, Scene  # noqa: E402

@@ -46,7 +46,8 @@ def cache_dir() -> Path:
 # the modules that decide what a run gives: the model's constants, the numerics, the input
 # writer, the engine drivers and the outcome rule (not the search, the CLI or the plots)
 ENGINE_MODULES = ("model/energy.py", "model/theory.py", "model/scene.py", "model/outcome.py",
-                  "engine/numerics.py", "engine/inputs.py", "engine/runner.py", "engine/dynamic.py",
+                  "engine/numerics.py", "engine/inputs.py", "engine/runner.py", "engine/driver.py",
+                  "engine/protocols.py", "engine/dynamic.py",
                   "engine/quasistatic.py", "engine/approach.py", "engine/result.py", "engine/lammps.py")
 
 

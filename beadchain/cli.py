@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from . import __version__
+from ._version import __version__
 from .model import theory
 from .errors import BeadchainError
 from .model.scene import PROTOCOLS, Protocol, Scene

@@ -33,7 +33,9 @@ import numpy as np
 from .._resources import cache_dir, code_fingerprint
 from .numerics import resolve
 from ..model.scene import Scene
+from ..errors import BeadchainError, BudgetExceededError, SimulationError
 from .driver import SavedState
+from .protocols import driver_for
 
 FAR = 2.0  # centre-line distance of the approach run: the beams never meet
 
@@ -193,9 +195,6 @@ class PathRecorder:
 
 def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
     """The approach path of ``scene``'s beams, run FAR apart through the driver of its protocol."""
-    from ..errors import BeadchainError, BudgetExceededError, SimulationError
-    from .runner import driver_for
-
     rec = PathRecorder(scene, reach)
     num = rec.num
     Drv = driver_for(scene)

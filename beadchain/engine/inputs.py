@@ -17,7 +17,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..model import theory
 from .._resources import package_dir
 from ..model.energy import BeamConstants

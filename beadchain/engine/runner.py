@@ -23,21 +23,17 @@ import numpy as np
 from ..errors import BeadchainError, BudgetExceededError, ParameterError, SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, SavedState, StrainRecord
+from .approach import approach_for
 from .dynamic import DynamicDriver
 from .inputs import write_inputs
 from .lammps import new_instance
 from .numerics import Numerics, resolve
-from .quasistatic import QuasiStaticDriver
+from .protocols import DRIVERS, driver_for  # noqa: F401  (DRIVERS re-exported)
 from .result import STATE_CODES, RunResult, check_contact_regime, snap_strain
 
 ProgressFn = Callable[[dict], None]
 
-DRIVERS = {"dynamic": DynamicDriver, "quasistatic": QuasiStaticDriver}
 DUMP_NAME = "traj.lammpstrj"
-
-
-def driver_for(scene: Scene) -> type:
-    return DRIVERS[scene.protocol.protocol]
 
 
 def check_output_path(path, name: str) -> Path:
@@ -111,8 +107,6 @@ class LammpsRunner:
                                                            "with a dump (an early-decided run stops before the snap)")
             spec = DumpSpec(folder / DUMP_NAME, dump.get("every"))
         elif self.reuse_approach:
-            from .approach import approach_for
-
             path = approach_for(scene)
             begin = path.state_before(scene.D)
             if path.never_touches(scene.D):

@@ -213,7 +213,7 @@ def read_pairs(path) -> List[tuple]:
 def run_task(task: dict) -> dict:
     """One D* search; runs in a dask worker process.  Returns the database row."""
     os.environ["OMP_NUM_THREADS"] = "1"
-    from .. import __version__
+    from .._version import __version__
     from ..engine.lammps import lammps_version
     from ..search.dstar import Pair, find_dstar
 
