@@ -96,3 +96,28 @@ def test_universe_is_the_corrected_mdanalysis_universe(thin_run):
     u.trajectory[-1]
     order = np.argsort(u.atoms.ids)
     np.testing.assert_allclose(u.atoms.positions[order, :2], raw[-1], atol=2e-7)
+
+
+def test_animation_has_labelled_axes_and_holds_the_clamps(thin_run, tmp_path, monkeypatch):
+    from matplotlib import animation as mpl_animation
+
+    from beadchain.analysis import plots
+
+    seen = {}
+    real_save = mpl_animation.Animation.save
+
+    def save(self, filename, *a, **kw):  # keep the axes the GIF is drawn on
+        seen["ax"] = self._fig.axes[0]
+        return real_save(self, filename, *a, **kw)
+
+    monkeypatch.setattr(mpl_animation.Animation, "save", save)
+    traj = Trajectory(thin_run[1])
+    paths = plots.animate(traj, tmp_path, max_frames=8)
+    assert paths["gif"].stat().st_size > 1000
+    ax = seen["ax"]
+    assert "x" in ax.get_xlabel() and "L" in ax.get_xlabel() and "y" in ax.get_ylabel()
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    beads = np.concatenate([traj.beam("thin"), traj.beam("thick")], axis=1).reshape(-1, 2)
+    # every bead, the clamp pairs at y = -+(1/2 + 1/N) included, lies inside the limits
+    assert x0 < beads[:, 0].min() and beads[:, 0].max() < x1 and y0 < beads[:, 1].min() and beads[:, 1].max() < y1
+    assert beads[:, 1].max() >= 0.5 + 1 / 4 - 1e-6

@@ -78,22 +78,32 @@ def trajectory_figures(traj, out: Path, animation: bool = True) -> dict:
 
 
 def animate(traj, out: Path, max_frames: int = 120) -> dict:
-    plt = _plt()
+    """The run as a GIF (and MP4 where ffmpeg exists): labelled axes, limits that hold every
+    bead of every frame, clamps included."""
     from matplotlib import animation
 
+    from . import style
+
+    plt = style.pyplot()
     idx = np.unique(np.linspace(0, len(traj.eps) - 1, min(max_frames, len(traj.eps))).astype(int))
-    fig, ax = plt.subplots(figsize=(3.2, 4.5))
-    lines = {n: ax.plot([], [], "o-", color=COLORS[n], ms=2, lw=1)[0] for n in ("thin", "thick")}
-    ax.set_xlim(-0.5 * traj.scene.D - 0.15, 0.5 * traj.scene.D + 0.15)
-    ax.set_ylim(-0.55, 0.55)
+    fig, ax = plt.subplots(figsize=(3.4, 4.6))
+    lines = {n: ax.plot([], [], "o-", color=COLORS[n], ms=2, lw=1, label=f"{n} beam")[0] for n in ("thin", "thick")}
+    # limits from every bead of every shown frame, the clamp pairs included, plus a bead radius
+    allpos = np.concatenate([traj.beam(n)[idx].reshape(-1, 2) for n in lines])
+    pad = 0.5 * traj.scene.T + 0.02
+    ax.set_xlim(allpos[:, 0].min() - pad, allpos[:, 0].max() + pad)
+    ax.set_ylim(allpos[:, 1].min() - pad, allpos[:, 1].max() + pad)
     ax.set_aspect("equal")
+    ax.set_xlabel(r"$x\,/\,L$")
+    ax.set_ylabel(r"$y\,/\,L$")
+    ax.legend(loc="upper right")
     title = ax.set_title("")
 
     def frame(k):
         for n in lines:
             r = traj.beam(n)[k]
             lines[n].set_data(r[:, 0], r[:, 1])
-        title.set_text(f"eps = {traj.eps[k]:.4f}")
+        title.set_text(rf"$\varepsilon$ = {traj.eps[k]:.4f}")
         return list(lines.values()) + [title]
 
     anim = animation.FuncAnimation(fig, frame, frames=idx, blit=False)
