@@ -287,19 +287,17 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
         summary = run_sweep(tasks, db_path, workers=workers, scheduler=scheduler, progress=progress)
     except BeadchainError as exc:
         _fail(exc)
-    from .study.sweep import read_rows
+    from .study.sweep import read_rows, with_lambda
 
-    rows = sorted(read_rows(db_path), key=lambda r: (r["N"], r["t"], r["T"]))
+    rows = sorted((with_lambda(r) for r in read_rows(db_path)), key=lambda r: (r["N"], r["t"], r["T"]))
     if as_json:
-        click.echo(json.dumps(dict(summary=summary, tasks=[dict(r, **{"lambda": r["dstar"] / (r["t"] + r["T"])
-                                                                    if r.get("dstar") is not None else None})
-                                                           for r in rows])))
+        click.echo(json.dumps(dict(summary=summary, tasks=rows)))
         return
     click.echo(f"{'N':>4} {'t':>8} {'T':>8} {'D*':>10} {'err':>8} {'lambda':>8} {'runs':>5} {'wall s':>8}  status")
     for r in rows:
         if r.get("dstar") is not None:
             click.echo(f"{r['N']:>4} {r['t']:>8g} {r['T']:>8g} {r['dstar']:>10.6f} {r['err']:>8.1e} "
-                       f"{r['dstar'] / (r['t'] + r['T']):>8.4f} {r['runs']:>5} {r['wall_s']:>8.1f}  {r['status']}")
+                       f"{r['lambda']:>8.4f} {r['runs']:>5} {r['wall_s']:>8.1f}  {r['status']}")
         else:
             click.echo(f"{r['N']:>4} {r['t']:>8g} {r['T']:>8g} {'-':>10} {'-':>8} {'-':>8} {'-':>5} "
                        f"{(r.get('wall_s') or 0):>8.1f}  {r['status']}: {' '.join(str(r.get('message') or '').split())[:120]}")

@@ -200,13 +200,9 @@ def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
     Drv = driver_for(scene)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
+        drv = None
         try:
             drv = Drv(rec.far, Path(tmp), num)
-        except BeadchainError:
-            raise
-        except Exception as exc:
-            raise SimulationError(f"approach run for {scene} failed: {str(exc).strip()}") from None
-        try:
             while rec.add(drv.eps, drv.positions(), drv.velocities(),
                           last=drv.max_steps is not None and drv.steps >= drv.max_steps):
                 if time.perf_counter() - start > num.wall_limit:
@@ -218,7 +214,8 @@ def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
         except Exception as exc:
             raise SimulationError(f"approach run for {scene} failed: {str(exc).strip()}") from None
         finally:
-            drv.close()
+            if drv is not None:
+                drv.close()
     return rec.approach()
 
 

@@ -114,24 +114,21 @@ class LammpsRunner:
                 return RunResult(scene=scene, outcome="no-contact", eps_contact=None, eps_snap=None,
                                  eps_decided=None, steps=0, dt=dt, dt_limit=limit,
                                  wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=None)
+        drv = None
         try:
             drv = Drv(scene, folder, num, start=begin, dump=spec)
-        except BeadchainError:  # a refused path, an explained failure
-            raise
-        except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
-            raise Drv.explain(exc, scene, num) from None
-        try:
             outcome, eps_c = self._loop(drv, num, start)
             series = drv.series()
             if target is not None:
                 publish_dump(spec.path, target, scene, num, drv.strain_record())
-        except BeadchainError:  # already explained (BudgetExceededError included)
+        except BeadchainError:  # a refused path or an explained failure (BudgetExceededError included)
             raise
-        except Exception as exc:
+        except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
             raise Drv.explain(exc, scene, num) from None
         finally:
-            steps, (dt, limit) = drv.steps, Drv.timestep(num)
-            drv.close()
+            if drv is not None:
+                drv.close()
+        steps, (dt, limit) = drv.steps, Drv.timestep(num)
         if series.size and not np.all(np.isfinite(series)):
             raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up; lower --dt-factor")
         check_contact_regime(scene, eps_c, num.eb_thin)

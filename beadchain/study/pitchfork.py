@@ -47,6 +47,6 @@ def pitchfork(scene: Scene, out: Path, delta: float = 0.01, dstar: Optional[floa
         distances.append(D)
         outcomes.append(res.outcome)
         paths.append(path)
-    labels = [f"D = {D:.5f} ({o})" for D, o in zip(distances, outcomes)]
-    fig = pitchfork_figure([Trajectory(p) for p in paths], labels, out / "pitchfork.png")
-    return Pitchfork(dstar, distances, outcomes, paths, Path(fig))
+    res = Pitchfork(dstar, distances, outcomes, paths, out / "pitchfork.png")
+    pitchfork_figure([Trajectory(p) for p in paths], res.labels, res.figure)
+    return res

@@ -389,6 +389,11 @@ EXPORT_COLUMNS = ["N", "t", "T", "dstar", "err", "lambda", "lo", "hi", "status",
                   "protocol", "message", "beadchain_version", "lammps_version", "finished_at"]
 
 
+def with_lambda(row: dict) -> dict:
+    """A database row with its lambda = D*/(t + T) (None without a D*)."""
+    return dict(row, **{"lambda": row["dstar"] / (row["t"] + row["T"]) if row.get("dstar") is not None else None})
+
+
 def export_csv(db, path) -> int:
     """Every task of a sweep database as CSV (columns N,t,T,dstar,err first); returns the rows written."""
     import csv
@@ -398,8 +403,7 @@ def export_csv(db, path) -> int:
         w = csv.DictWriter(fh, fieldnames=EXPORT_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            lam = r["dstar"] / (r["t"] + r["T"]) if r.get("dstar") is not None else None
-            w.writerow({**r, "lambda": lam})
+            w.writerow(with_lambda(r))
     return len(rows)
 
 
