@@ -1,24 +1,199 @@
 #!/usr/bin/env python
-"""The paper's central sweep: D* for (t, T) pairs and N = 2, 4, 62, and lambda_N fits.
+"""Everything of the issue "lambda by regime" from one command: the sweep over T/t for
+N = 2, 4 and 62, lambda per N and per T/t band, the snap shapes at every bracket end,
+convergence in N, and the figures.
 
-    python scripts/reproduce_paper.py [--out results/paper] [--workers 2] [--tol 1e-4]
+    python scripts/reproduce_paper.py [--out results/paper] [--workers 2] [--report-only]
 
-16 pairs per N with t in {0.015, 0.02, 0.03, 0.04}, T in {0.04, 0.06, 0.08, 0.1}
-(t < T, t + T < 0.15), run as one `beadchain sweep` (SQLite database in --out; rerun to
-resume), then `beadchain fit` over t + T < 0.15: the table beside the paper's values
-(lambda.md, lambda.json), the figures (dstar_vs_sum.png/pdf, dstar_plane.png/pdf) and the
-total wall time.
+Stages (each resumes: the sweep's SQLite database and the shape records in --out are kept):
+  1. sweep   D* (verified defaults, tol 1e-4) for data/pairs/paper_n2_n4.csv at N = 2, 4 and
+             data/pairs/paper_n62.csv at N = 62, and for data/pairs/nconv.csv at N = 8, 16,
+             32, 62, 128 (--nconv-N); one `beadchain sweep` database, results.sqlite.
+  2. fit     paper_sweep.csv (N,t,T,dstar,err, ...), lambda.md / lambda.json (lambda per N,
+             overall and per T/t band, weighted by err, beside the paper), the figures
+             dstar_vs_sum, lambda_collapse, dstar_plane (PNG and PDF).
+  3. shapes  both bracket ends of every N = 4 and 62 D* run again in full with a trajectory:
+             each beam's shape just before its snap (symmetric / asymmetric) and eps_s over
+             Pandey's 6.73 tau^2 -> shapes.csv, shapes.jsonl, snap_shapes_n62 / _n4 figures.
+  4. nconv   lambda_N at the pairs of data/pairs/nconv.csv -> lambda_vs_N.csv, its
+             extrapolation to N -> infinity (lambda_vs_N.json) and the figure lambda_vs_N.
+Wall times per stage go to reproduce.md.  --report-only skips the computing of stages 1 and 3
+and reports what the database and the shape records hold.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import time
 from pathlib import Path
 
-T_VALUES = (0.04, 0.06, 0.08, 0.1)
-t_VALUES = (0.015, 0.02, 0.03, 0.04)
+HERE = Path(__file__).resolve().parent.parent
+PAIRS = HERE / "data" / "pairs"
+PAPER_N = (2, 4, 62)
+NCONV_N = (8, 16, 32, 62, 128)
+
+
+def _pairs(name):
+    from beadchain.study.sweep import read_pairs
+
+    return read_pairs(PAIRS / name)
+
+
+def stage_sweep(out: Path, workers: int, tol: float, nconv_N):
+    import beadchain as bc
+    from beadchain.study.sweep import make_tasks, run_sweep
+
+    protocol = bc.Protocol()
+    cache = str(out / "runs.jsonl")
+    tasks = (make_tasks(_pairs("paper_n2_n4.csv"), [2, 4], tol, protocol, 1e4, cache)
+             + make_tasks(_pairs("paper_n62.csv"), [62], tol, protocol, 1e4, cache)
+             + make_tasks(_pairs("nconv.csv"), [n for n in nconv_N if n != 62], tol, protocol, 1e4, cache)
+             + make_tasks(_pairs("nconv.csv"), [62] if 62 in nconv_N else [], tol, protocol, 1e4, cache))
+    seen, unique = set(), []
+    for task in tasks:
+        if task["key"] not in seen:
+            seen.add(task["key"])
+            unique.append(task)
+    return run_sweep(unique, out / "results.sqlite", workers=workers)
+
+
+def _rows(out: Path, Ns, pairs=None):
+    from beadchain.study.sweep import read_rows
+
+    rows = [r for r in read_rows(out / "results.sqlite") if r["N"] in Ns]
+    if pairs is not None:
+        rows = [r for r in rows if (r["t"], r["T"]) in pairs]
+    return rows
+
+
+def stage_fit(out: Path, max_sum: float):
+    from beadchain.analysis.plots import lambda_figures
+    from beadchain.study.sweep import export_csv, fit_rows, paper_reference
+
+    sweep_pairs = {2: set(_pairs("paper_n2_n4.csv")), 4: set(_pairs("paper_n2_n4.csv")), 62: set(_pairs("paper_n62.csv"))}
+    rows = [r for r in _rows(out, PAPER_N) if (r["t"], r["T"]) in sweep_pairs[r["N"]]]
+    n = export_csv(out / "results.sqlite", out / "paper_sweep.csv", rows=rows)
+    ok = [r for r in rows if r["status"] == "ok"]
+    fits = fit_rows(ok, max_sum)
+    paper = paper_reference()
+    figs = lambda_figures(ok, fits, paper, out, max_sum)
+    lines = ["# lambda_N by N and by T/t band, beside the paper", "",
+             f"{n} tasks ({len(ok)} with a converged D*); fit over t + T < {max_sum}, clean D* only, weighted by 1/err^2.",
+             "", "| N | band T/t | n | lambda (this model) | se | chi2_red of one lambda | paper (bead chains) |",
+             "|---|---|---|---|---|---|---|"]
+    for N, f in fits.items():
+        ref = paper["bead_chain"].get(str(N))
+        refs = f"{ref['lambda']} +- {ref['err']}" if ref else "-"
+        lines.append(f"| {N} | all | {f['n']} | {f['lambda']:.4f} | {f['se']:.4f} | {f.get('chi2_red', float('nan')):.3g} | {refs} |")
+        for b in f["by_ratio"]:
+            hi = "inf" if b["ratio_max"] is None else f"{b['ratio_max']:g}"
+            lines.append(f"| {N} | [{b['ratio_min']:g}, {hi}) ({b['ratio_lo']:.3g}-{b['ratio_hi']:.3g}) | {b['n']} | "
+                         f"{b['lambda']:.4f} | {b['se']:.4f} | | |")
+    lines += ["", f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
+              f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}"]
+    failed = [r for r in rows if r["status"] != "ok"]
+    if failed:
+        lines.append("tasks without a converged D*:" + "".join(f"\n- N={r['N']} t={r['t']} T={r['T']}: {r['message']}" for r in failed))
+    (out / "lambda.md").write_text("\n".join(lines) + "\n")
+    (out / "lambda.json").write_text(json.dumps(dict(fits={str(k): v for k, v in fits.items()}, paper=paper), indent=1))
+    return lines, figs
+
+
+def legacy_protocol(row: dict, cache: Path):
+    """The settings a row's search ended on, for rows written before the database recorded them:
+    read from the run cache.  The final level is the one whose antisymmetric-imperfection check
+    (imperfection / 10) ran at the final lower bracket end; of several, the slowest rate and the
+    smallest push (refinement only lowers them)."""
+    import beadchain as bc
+
+    levels = []
+    with open(cache) as fh:
+        for line in fh:
+            key = json.loads(json.loads(line)["key"])
+            if (key["N"], key["t"], key["T"]) != (row["N"], row["t"], row["T"]) or key["D"] != row["lo"]:
+                continue
+            p = key["protocol"]
+            if p["decide_early"] and p["imperfection"] == bc.Protocol().imperfection / 10:
+                levels.append(p)
+    if not levels:
+        return None
+    p = dict(min(levels, key=lambda p: (p["rate_factor"], p["push"])), imperfection=bc.Protocol().imperfection)
+    return json.dumps(p, sort_keys=True)
+
+
+def stage_shapes(out: Path, compute: bool, Ns=(4, 62)):
+    from beadchain.analysis.plots import shape_figures
+    from beadchain.errors import BeadchainError
+    from beadchain.study.shapes import snap_shapes
+
+    rec_path = out / "shapes.jsonl"
+    done = {}
+    if rec_path.exists():
+        for line in rec_path.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["N"], r["t"], r["T"], r["dstar"])] = r
+    rows = [r for r in _rows(out, Ns) if r["status"] == "ok"]
+    wall = 0.0
+    for r in sorted(rows, key=lambda r: (r["N"], r["t"] + r["T"])):
+        if (r["N"], r["t"], r["T"], r["dstar"]) in done or not compute:
+            continue
+        if not r.get("final_protocol"):
+            r = dict(r, final_protocol=legacy_protocol(r, out / "runs.jsonl"))
+            if not r["final_protocol"]:
+                print(f"shapes: N={r['N']} ({r['t']}, {r['T']}): the final settings are not recorded; skipped")
+                continue
+        try:
+            s = snap_shapes(r, out / "shape_runs")
+        except BeadchainError as exc:
+            print(f"shapes: N={r['N']} ({r['t']}, {r['T']}): {exc}")
+            continue
+        flat = dict(s.row(), err=r["err"], expected_lo=r["outcome_lo"], expected_hi=r["outcome_hi"])
+        wall += s.wall_s
+        with open(rec_path, "a") as fh:
+            fh.write(json.dumps(flat) + "\n")
+        done[(r["N"], r["t"], r["T"], r["dstar"])] = flat
+        for f in (out / "shape_runs").glob("*.lammpstrj*"):
+            f.unlink()  # the records keep what was measured; trajectories are large
+        print(f"shapes: N={flat['N']} ({flat['t']}, {flat['T']}) thick at lo: {flat['thick_shape_lo']}, "
+              f"thin at hi: {flat['thin_shape_hi']} ({s.wall_s:.0f} s)")
+    recs = sorted(done.values(), key=lambda r: (r["N"], r["ratio"]))
+    if recs:
+        cols = list(recs[0])
+        with open(out / "shapes.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(recs)
+    figs = {}
+    for N in Ns:
+        if any(r["N"] == N for r in recs):
+            figs.update(shape_figures(recs, out, N=N))
+    return recs, figs, wall
+
+
+def stage_nconv(out: Path, nconv_N):
+    from beadchain.analysis.plots import lambda_vs_N_figure
+    from beadchain.study.nconv import extrapolate
+    from beadchain.study.sweep import paper_reference
+
+    pairs = _pairs("nconv.csv")
+    rows = [r for r in _rows(out, nconv_N, set(pairs)) if r["status"] == "ok"]
+    rows.sort(key=lambda r: (r["t"], r["T"], r["N"]))
+    with open(out / "lambda_vs_N.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["N", "t", "T", "dstar", "err", "lambda", "runs", "wall_s"])
+        for r in rows:
+            w.writerow([r["N"], r["t"], r["T"], r["dstar"], r["err"], r["dstar"] / (r["t"] + r["T"]), r["runs"], r["wall_s"]])
+    ex = {}
+    for pair in pairs:
+        sel = [r for r in rows if (r["t"], r["T"]) == pair]
+        if sum(1 for r in sel if r["N"] >= 16) >= 2:
+            s = sum(pair)
+            ex[pair] = extrapolate([r["N"] for r in sel], [r["dstar"] / s for r in sel], [r["err"] / s for r in sel])
+    figs = lambda_vs_N_figure(rows, ex, out, paper_reference()) if rows else {}
+    (out / "lambda_vs_N.json").write_text(json.dumps({f"{t:g},{T:g}": v for (t, T), v in ex.items()}, indent=1))
+    return rows, ex, figs
 
 
 def main():
@@ -26,46 +201,44 @@ def main():
     ap.add_argument("--out", default="results/paper")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--tol", type=float, default=1e-4)
-    ap.add_argument("--N", type=int, action="append", default=None)
     ap.add_argument("--max-sum", type=float, default=0.15)
+    ap.add_argument("--nconv-N", type=int, action="append", default=None,
+                    help=f"N of the convergence study (repeat). [default: {', '.join(map(str, NCONV_N))}]")
+    ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
     args = ap.parse_args()
-
-    import beadchain as bc
-    from beadchain.analysis.plots import lambda_figures
-    from beadchain.study.sweep import fit_db, make_tasks, paper_reference, read_rows, run_sweep
-
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    pairs = [(t, T) for t in t_VALUES for T in T_VALUES if t < T and t + T < args.max_sum]
-    Ns = args.N or [2, 4, 62]
-    start = time.perf_counter()
-    tasks = make_tasks(pairs, Ns, args.tol, bc.Protocol(), 1e4, str(out / "runs.jsonl"))
-    summary = run_sweep(tasks, out / "results.sqlite", workers=args.workers)
-    wall = time.perf_counter() - start
-    fits = fit_db(out / "results.sqlite", args.max_sum)
-    paper = paper_reference()
-    rows = [r for r in read_rows(out / "results.sqlite") if r["status"] == "ok"]
-    failed = [r for r in read_rows(out / "results.sqlite") if r["status"] != "ok"]
-    figs = lambda_figures(rows, fits, paper, out, args.max_sum)
+    nconv_N = tuple(args.nconv_N or NCONV_N)
+    walls = {}
+    t0 = time.perf_counter()
+    if not args.report_only:
+        summary = stage_sweep(out, args.workers, args.tol, nconv_N)
+        print("sweep:", summary)
+    walls["sweep"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    lines, figs = stage_fit(out, args.max_sum)
+    walls["fit"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    recs, sfigs, _ = stage_shapes(out, compute=not args.report_only)
+    walls["shapes"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    nrows, ex, nfigs = stage_nconv(out, nconv_N)
+    walls["nconv"] = time.perf_counter() - t0
+    from beadchain.study.sweep import read_rows
+
     task_wall = sum(r["wall_s"] or 0.0 for r in read_rows(out / "results.sqlite"))
-    lines = ["# lambda_N: this model beside the paper", "",
-             f"{len(pairs)} pairs per N, t in {t_VALUES}, T in {T_VALUES}, t + T < {args.max_sum}; tol {args.tol}; "
-             f"default protocol; {args.workers} workers.", "",
-             "| N | pairs fitted | lambda (this model) | std. error | scatter of D*/(t+T) | paper (bead chains) |",
-             "|---|---|---|---|---|---|"]
-    for N, f in fits.items():
-        ref = paper["bead_chain"].get(str(N))
-        lines.append(f"| {N} | {f['n']} | {f['lambda']:.4f} | {f['se']:.4f} | {f['scatter']:.4f} | "
-                     + (f"{ref['lambda']} +- {ref['err']} |" if ref else "- |"))
-    lines += ["", f"paper: FEM {paper['fem']['lambda']} +- {paper['fem']['err']}, experiment "
-              f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}",
-              f"tasks without a clean D*: {len(failed)}" + "".join(f"\n- t={r['t']}, T={r['T']}, N={r['N']}: {r['message']}" for r in failed),
-              f"sweep wall time this invocation: {wall:.0f} s ({summary}); sum of task wall times: {task_wall:.0f} s"]
-    (out / "lambda.md").write_text("\n".join(lines) + "\n")
-    (out / "lambda.json").write_text(json.dumps(dict(fits={str(k): v for k, v in fits.items()}, paper=paper,
-                                                     wall_s=wall, task_wall_s=task_wall), indent=1))
+    shape_wall = sum(r.get("wall_s") or 0.0 for r in recs)
+    rep = ["# reproduce_paper.py: wall times", "",
+           "| stage | this invocation, s |", "|---|---|"] + [f"| {k} | {v:.0f} |" for k, v in walls.items()]
+    rep += ["", f"sum of the D* searches' own wall times in the database: {task_wall:.0f} s "
+            f"({len(read_rows(out / 'results.sqlite'))} tasks); of the shape runs: {shape_wall:.0f} s ({len(recs)} D*)",
+            f"cores: {os.cpu_count()}"]
+    (out / "reproduce.md").write_text("\n".join(rep) + "\n")
     print("\n".join(lines))
-    print("figures:", ", ".join(str(p) for p in figs.values()))
+    for pair, e in ex.items():
+        print(f"N -> infinity at {pair}: lambda = {e['lambda_inf']:.4f} +- {e['uncertainty']:.4f}")
+    print("\n".join(rep))
+    print("figures:", ", ".join(str(p) for d in (figs, sfigs, nfigs) for p in d.values()))
 
 
 if __name__ == "__main__":

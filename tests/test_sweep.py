@@ -1,4 +1,5 @@
 """Sweeps: resumable after kill -9, safe with two writers, lambda fit, a LocalCluster run."""
+import json
 import os
 import signal
 import multiprocessing
@@ -143,6 +144,8 @@ def test_local_cluster_sweep_resumes_after_kill(tmp_path):
     assert {(r["t"], r["T"]) for r in rows} == set(PAIRS)
     assert all(r["status"] == "ok" and r["outcome_lo"] == "thick" and r["outcome_hi"] == "thin" for r in rows)
     assert all(r["lammps_version"] and r["beadchain_version"] == bc.__version__ for r in rows)
+    # the settings each search ended on are kept (the shape runs at the bracket ends use them)
+    assert all(json.loads(r["final_protocol"])["rate_factor"] <= bc.Protocol().rate_factor for r in rows)
     again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert "4 already finished, 0 run now" in again.stdout
 
@@ -179,7 +182,6 @@ def test_weighted_fit_by_ratio_band_recovers_each_bands_lambda(tmp_path):
 
 def test_export_csv_and_sweep_json(tmp_path):
     import csv
-    import json
 
     from click.testing import CliRunner
 
@@ -212,7 +214,6 @@ def test_export_csv_and_sweep_json(tmp_path):
 
 
 def test_fit_json_and_figures(tmp_path):
-    import json
 
     from click.testing import CliRunner
 

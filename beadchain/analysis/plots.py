@@ -211,3 +211,81 @@ def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> 
     paths.update(style.save(fig, out, "dstar_plane"))
     plt.close(fig)
     return paths
+
+
+SHAPE_COLORS = {"symmetric": "tab:blue", "asymmetric": "tab:red", None: "tab:gray"}
+
+
+def shape_figures(rows, out: Path, N: int = 62) -> dict:
+    """lambda_N against T/t coloured by the thick beam's shape at its snap (the lower bracket
+    end), and each beam's snap strain over Pandey's 6.73 tau^2 against T/t; PNG and PDF.
+
+    ``rows`` are flat snap-shape rows (:meth:`beadchain.study.shapes.SnapShapes.row`)."""
+    from . import style
+
+    plt = style.pyplot()
+    sel = sorted((r for r in rows if r["N"] == N), key=lambda r: r["ratio"])
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.4, 3.0))
+    for shape, c in SHAPE_COLORS.items():
+        pts = [r for r in sel if r.get("thick_shape_lo") == shape]
+        if not pts:
+            continue
+        ax1.errorbar([r["ratio"] for r in pts], [r["lambda"] for r in pts],
+                     yerr=[(r.get("err") or 0.0) / (r["t"] + r["T"]) for r in pts], fmt="o", color=c,
+                     label=f"thick beam {shape or 'n/a'} at its snap")
+    ax1.set_xlabel(style.RATIO)
+    ax1.set_ylabel(style.LAMBDA)
+    ax1.set_title(f"$N$ = {N}")
+    ax1.legend()
+    for key, marker, label in (("thick_eps_snap_over_pandey", "s", r"thick beam, $\varepsilon_s / 6.73\,T^2$"),
+                               ("thin_eps_snap_over_pandey", "^", r"thin beam, $\varepsilon_s / 6.73\,t^2$")):
+        pts = [r for r in sel if r.get(key) is not None]
+        ax2.plot([r["ratio"] for r in pts], [r[key] for r in pts], marker, mfc="none", label=label)
+    ax2.axhline(1.0, color="k", lw=0.8, ls="--", label="Pandey et al. threshold")
+    ax2.set_yscale("log")
+    ax2.set_xlabel(style.RATIO)
+    ax2.set_ylabel(r"$\varepsilon_s\,/\,(6.73\,\tau^2)$")
+    ax2.legend()
+    fig.tight_layout()
+    paths = style.save(fig, out, f"snap_shapes_n{N}")
+    plt.close(fig)
+    return paths
+
+
+def lambda_vs_N_figure(rows, extrapolations: dict, out: Path, reference: dict) -> dict:
+    """lambda_N against 1/N for each pair, with the two power-law extrapolations and their
+    N -> infinity value, beside FEM and experiment; PNG and PDF."""
+    from . import style
+
+    plt = style.pyplot()
+    fig, ax = plt.subplots(figsize=(5.0, 3.4))
+    pairs = sorted({(r["t"], r["T"]) for r in rows})
+    for k, (t, T) in enumerate(pairs):
+        sel = sorted((r for r in rows if (r["t"], r["T"]) == (t, T)), key=lambda r: r["N"])
+        x = np.array([1.0 / r["N"] for r in sel])
+        y = np.array([r["dstar"] / (t + T) for r in sel])
+        e = np.array([r["err"] / (t + T) for r in sel])
+        c = f"C{k}"
+        ax.errorbar(x, y, yerr=e, fmt="o", color=c, label=f"$(t, T)$ = ({t:g}, {T:g})")
+        ex = extrapolations.get((t, T))
+        if ex:
+            grid = np.linspace(0, x.max() * 1.05, 100)
+            for f, ls in zip(ex["fits"], ("-", ":")):
+                ax.plot(grid, f["lambda_inf"] + f["a"] * grid ** f["p"], ls, color=c, lw=0.8)
+            ax.errorbar([0.0], [ex["lambda_inf"]], yerr=[ex["uncertainty"]], fmt="D", color=c, capsize=3,
+                        label=rf"$N\to\infty$: {ex['lambda_inf']:.4f} $\pm$ {ex['uncertainty']:.4f}")
+    for name, ls in (("fem", "-."), ("experiment", "--")):
+        ref = reference.get(name)
+        if ref:
+            ax.axhspan(ref["lambda"] - ref["err"], ref["lambda"] + ref["err"], color="k", alpha=0.12)
+            ax.axhline(ref["lambda"], color="k", ls=ls, lw=0.8, label=f"{name} {ref['lambda']} $\\pm$ {ref['err']}")
+    ax.plot([], [], "k-", lw=0.8, label=r"fit $\lambda_\infty + a/N$")
+    ax.plot([], [], "k:", lw=0.8, label=r"fit $\lambda_\infty + a/N^2$")
+    ax.set_xlabel(r"$1/N$")
+    ax.set_ylabel(r"$\lambda_N = D^*/(t + T)$")
+    ax.set_xlim(left=-0.005)
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    paths = style.save(fig, out, "lambda_vs_N")
+    plt.close(fig)
+    return paths

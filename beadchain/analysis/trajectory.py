@@ -196,28 +196,41 @@ class Trajectory:
 
     # -------------------------------------------------------------- snap shape
     def snap_shape(self) -> dict:
-        """Symmetric/antisymmetric content of each beam's deflection just before the snap.
+        """Symmetric/antisymmetric content of each beam's deflection through the snap.
 
         The deflection of the free nodes (x - x_clamp) is projected on the clamped chain's
-        lowest symmetric and antisymmetric buckling modes; the beam is called asymmetric when
-        the antisymmetric amplitude exceeds half the symmetric one.  Pandey et al.'s threshold
-        eps = 6.73 tau^2 for asymmetric snapping of a transversely loaded buckled beam is given
-        beside it.  N = 2 has no antisymmetric mode (one free node): reported as None.
+        lowest symmetric and antisymmetric buckling modes in every frame from first contact
+        until the outcome is decided.  ``symmetric`` is the largest symmetric amplitude before
+        the snap (eps_s is the zero crossing of the snapping beam's mean deflection, halfway
+        through), ``transit_antisymmetric`` the largest antisymmetric amplitude from that frame
+        to the decision, ``antisymmetric`` the antisymmetric amplitude in that frame.  A beam is
+        called asymmetric when ``transit_antisymmetric`` exceeds half of ``symmetric``: a beam
+        that snaps through its symmetric mode keeps a small antisymmetric amplitude on the way,
+        one that snaps asymmetrically tilts by an amount comparable to its buckled amplitude.
+        Pandey et al.'s threshold eps = 6.73 tau^2 for asymmetric snapping of a transversely
+        loaded buckled beam is given beside it (``eps`` is the frame just before eps_s).
+        N = 2 has no antisymmetric mode (one free node): shape None.
         """
         d = self.derive()
         out = {}
         if d["frame_decided"] is None or d["eps_snap"] is None:
             return out
-        i = max(0, int(np.searchsorted(self.eps, d["eps_snap"])) - 1)
+        k = int(d["frame_contact"])
+        i = max(k, int(np.searchsorted(self.eps, d["eps_snap"])) - 1)
+        j = max(i, int(d["frame_decided"]))
         for name, tau, x0 in (("thin", self.scene.t, -0.5 * self.scene.D), ("thick", self.scene.T, 0.5 * self.scene.D)):
-            u = self.beam(name)[i, 2: self.scene.N + 1, 0] - x0
+            u = self.beam(name)[k: j + 1, 2: self.scene.N + 1, 0] - x0
             entry = dict(eps=float(self.eps[i]), pandey_eps=6.73 * tau**2, above_pandey=bool(self.eps[i] > 6.73 * tau**2))
             if self.scene.N < 3:
-                entry.update(symmetric=float(u.mean()), antisymmetric=None, shape=None)
+                entry.update(symmetric=float(np.max(np.abs(u[: i - k + 1].mean(axis=1)))), antisymmetric=None,
+                             transit_antisymmetric=None, shape=None)
             else:
                 sym, anti = theory.clamped_modes(self.scene.N)
-                a_s, a_a = float(u @ sym), float(u @ anti)
-                entry.update(symmetric=a_s, antisymmetric=a_a, shape="asymmetric" if abs(a_a) > 0.5 * abs(a_s) else "symmetric")
+                a_s, a_a = np.abs(u @ sym), np.abs(u @ anti)
+                p = int(np.argmax(a_s[: i - k + 1]))
+                ref, peak = float(a_s[p]), float(np.max(a_a[p:]))
+                entry.update(symmetric=ref, antisymmetric=float(a_a[i - k]), transit_antisymmetric=peak,
+                             shape="asymmetric" if peak > 0.5 * ref else "symmetric")
             out[name] = entry
         return out
 

@@ -42,13 +42,16 @@ CREATE TABLE IF NOT EXISTS results (
     outcome_lo TEXT, outcome_hi TEXT, eps_snap_lo REAL, eps_snap_hi REAL,
     eps_contact_lo REAL, eps_contact_hi REAL, eps_b_thick REAL, clean INTEGER,
     runs INTEGER, wall_s REAL,
-    beadchain_version TEXT, lammps_version TEXT, finished_at TEXT
+    beadchain_version TEXT, lammps_version TEXT, finished_at TEXT,
+    final_protocol TEXT              -- JSON: the settings the search ended on (after refinement)
 )
 """
 COLUMNS = ["task_key", "t_thin", "t_thick", "N", "Ec", "tol", "protocol", "status", "message", "dstar", "lo", "hi", "err",
            "outcome_lo", "outcome_hi", "eps_snap_lo", "eps_snap_hi", "eps_contact_lo", "eps_contact_hi",
            "eps_b_thick", "clean", "runs", "wall_s", "beadchain_version",
-           "lammps_version", "finished_at"]
+           "lammps_version", "finished_at", "final_protocol"]
+# columns added after the first release: a database without them is upgraded on opening
+ADDED_COLUMNS = {"final_protocol": "TEXT"}
 
 
 def _sqlite_error(path, exc) -> BeadchainError:
@@ -83,7 +86,7 @@ def check_database(path) -> None:
                 raise ParameterError("db", str(path), f"holds other tables ({', '.join(sorted(tables))}), not beadchain results")
             if "results" in tables:
                 cols = [r[1] for r in conn.execute("PRAGMA table_info(results)")]
-                if sorted(cols) != sorted(COLUMNS):
+                if sorted(cols) != sorted(COLUMNS) and sorted(cols + [c for c in ADDED_COLUMNS if c not in cols]) != sorted(COLUMNS):
                     raise ParameterError("db", str(path), "has a results table of another schema (columns "
                                          f"{', '.join(cols[:6])}{', ...' if len(cols) > 6 else ''})")
         finally:
@@ -108,6 +111,10 @@ def connect(path, timeout: float = 120.0) -> sqlite3.Connection:
         try:
             conn.execute("PRAGMA journal_mode=WAL")
             conn.execute(SCHEMA)
+            have = {r[1] for r in conn.execute("PRAGMA table_info(results)")}
+            for name, kind in ADDED_COLUMNS.items():
+                if name not in have:
+                    conn.execute(f"ALTER TABLE results ADD COLUMN {name} {kind}")
             break
         except sqlite3.OperationalError as exc:
             if "locked" not in str(exc) and "busy" not in str(exc) or time.monotonic() > deadline:
@@ -231,7 +238,8 @@ def run_task(task: dict) -> dict:
                    outcome_lo=res.lo_run["outcome"], outcome_hi=res.hi_run["outcome"],
                    eps_snap_lo=res.lo_run.get("eps_snap"), eps_snap_hi=res.hi_run.get("eps_snap"),
                    eps_contact_lo=res.lo_run.get("eps_contact"), eps_contact_hi=res.hi_run.get("eps_contact"),
-                   eps_b_thick=res.eps_b_thick, clean=int(res.clean), runs=len(res.runs), wall_s=res.wall_s)
+                   eps_b_thick=res.eps_b_thick, clean=int(res.clean), runs=len(res.runs), wall_s=res.wall_s,
+                   final_protocol=json.dumps(res.protocol, sort_keys=True))
     except BeadchainError as exc:  # reported, never turned into a number
         row.update(status="no-dstar", message=str(exc), wall_s=time.perf_counter() - start)
     row["finished_at"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -366,9 +374,14 @@ def fit_by_ratio(rows: Sequence[dict], bands=RATIO_BANDS) -> List[dict]:
 def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
     """lambda_N per N over t + T < max_sum, weighted by each D*'s err, overall and per T/t band
     (``by_ratio``); by default over clean D* only (see DstarResult.clean)."""
-    rows = [r for r in read_rows(db) if r["status"] == "ok"]
+    return fit_rows(read_rows(db), max_sum, include_unclean, source=db)
+
+
+def fit_rows(rows: Sequence[dict], max_sum: float = 0.15, include_unclean: bool = False, source="the rows") -> dict:
+    """:func:`fit_db` over rows already read (``read_rows``), e.g. a subset of N."""
+    rows = [r for r in rows if r["status"] == "ok"]
     if not rows:
-        raise BeadchainError(f"no finished task with a D* in {db}")
+        raise BeadchainError(f"no finished task with a D* in {source}")
     out = {}
     for N in sorted({r["N"] for r in rows}):
         below = [r for r in rows if r["N"] == N and r["t"] + r["T"] < max_sum]
@@ -386,7 +399,7 @@ def fit_db(db, max_sum: float = 0.15, include_unclean: bool = False) -> dict:
 
 EXPORT_COLUMNS = ["N", "t", "T", "dstar", "err", "lambda", "lo", "hi", "status", "clean", "eps_contact_lo",
                   "eps_contact_hi", "eps_snap_lo", "eps_snap_hi", "eps_b_thick", "runs", "wall_s", "tol", "Ec",
-                  "protocol", "message", "beadchain_version", "lammps_version", "finished_at"]
+                  "protocol", "message", "beadchain_version", "lammps_version", "finished_at", "final_protocol"]
 
 
 def with_lambda(row: dict) -> dict:
@@ -394,11 +407,12 @@ def with_lambda(row: dict) -> dict:
     return dict(row, **{"lambda": row["dstar"] / (row["t"] + row["T"]) if row.get("dstar") is not None else None})
 
 
-def export_csv(db, path) -> int:
-    """Every task of a sweep database as CSV (columns N,t,T,dstar,err first); returns the rows written."""
+def export_csv(db, path, rows: Optional[Sequence[dict]] = None) -> int:
+    """Every task of a sweep database (or the given rows of it) as CSV (columns N,t,T,dstar,err
+    first); returns the rows written."""
     import csv
 
-    rows = sorted(read_rows(db), key=lambda r: (r["N"], r["t"], r["T"]))
+    rows = sorted(read_rows(db) if rows is None else rows, key=lambda r: (r["N"], r["t"], r["T"]))
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=EXPORT_COLUMNS, extrasaction="ignore")
         w.writeheader()

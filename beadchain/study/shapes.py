@@ -1,0 +1,115 @@
+"""How each beam snaps at the two ends of a D* bracket: symmetric or asymmetric, and where its
+snap strain lies against Pandey et al.'s 6.73 tau^2.
+
+For one finished D* search (a sweep row), the two bracket ends are run again in full (no early
+decision) with the settings the search ended on, with a trajectory each; the trajectory gives
+both beams' deflections from just before the snap until it is over, projected on the clamped chain's lowest
+symmetric and antisymmetric modes (:meth:`beadchain.analysis.trajectory.Trajectory.snap_shape`).
+At the lower end the thick beam snaps, at the upper end the thin one.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from ..errors import ParameterError
+from ..model.scene import Protocol, Scene
+
+PANDEY = 6.73  # eps = 6.73 tau^2: asymmetric snapping of a transversely loaded buckled beam
+
+
+@dataclass
+class EndShape:
+    """One bracket end: the run's outcome and snap strain, and each beam's shape there."""
+    end: str  # 'lo' (thick side) or 'hi' (thin side)
+    D: float
+    outcome: str
+    eps_snap: Optional[float]
+    beams: Dict[str, dict] = field(default_factory=dict)  # thin/thick: symmetric, antisymmetric, shape, ...
+
+
+@dataclass
+class SnapShapes:
+    t: float
+    T: float
+    N: int
+    dstar: float
+    ends: List[EndShape]
+    protocol: dict
+    wall_s: float
+
+    def snapping(self, end: str) -> dict:
+        """The snapping beam's entry at one end: the thick beam at 'lo', the thin one at 'hi'."""
+        e = next(x for x in self.ends if x.end == end)
+        return e.beams.get("thick" if end == "lo" else "thin", {})
+
+    def row(self) -> dict:
+        """One flat row for a CSV: both ends, both beams."""
+        r = dict(N=self.N, t=self.t, T=self.T, ratio=self.T / self.t, dstar=self.dstar,
+                 **{"lambda": self.dstar / (self.t + self.T)},
+                 rate_factor=self.protocol.get("rate_factor"), push=self.protocol.get("push"), wall_s=self.wall_s)
+        for e in self.ends:
+            r[f"D_{e.end}"] = e.D
+            r[f"outcome_{e.end}"] = e.outcome
+            r[f"eps_snap_{e.end}"] = e.eps_snap
+            for beam in ("thin", "thick"):
+                b = e.beams.get(beam, {})
+                r[f"{beam}_shape_{e.end}"] = b.get("shape")
+                r[f"{beam}_anti_over_sym_{e.end}"] = b.get("anti_over_sym")
+        thick, thin = self.snapping("lo"), self.snapping("hi")
+        r["thick_eps_snap_over_pandey"] = thick.get("eps_over_pandey")
+        r["thin_eps_snap_over_pandey"] = thin.get("eps_over_pandey")
+        return r
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def final_protocol(row: dict) -> Protocol:
+    """The settings a sweep row's search ended on, for full runs (no early decision)."""
+    text = row.get("final_protocol")
+    if not text:
+        raise ParameterError("final_protocol", None, "is missing from this sweep row (made before the column existed): "
+                             "rerun the task, or give the protocol")
+    p = json.loads(text) if isinstance(text, str) else dict(text)
+    p["decide_early"] = False
+    return Protocol(**p)
+
+
+def snap_shapes(row: dict, out, protocol: Optional[Protocol] = None, every: Optional[int] = None) -> SnapShapes:
+    """Run both ends of a sweep row's bracket in full with trajectories (into ``out``) and
+    classify each beam's shape just before the snap."""
+    import time
+
+    from ..analysis.trajectory import Trajectory
+    from ..engine.runner import LammpsRunner
+
+    if row.get("status", "ok") != "ok" or row.get("lo") is None or row.get("hi") is None:
+        raise ParameterError("row", f"t={row.get('t')}, T={row.get('T')}, N={row.get('N')}",
+                             "has no finished bracket (status is not 'ok')")
+    protocol = protocol or final_protocol(row)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t, T, N = float(row["t"]), float(row["T"]), int(row["N"])
+    start = time.perf_counter()
+    ends = []
+    for end in ("lo", "hi"):
+        D = float(row[end])
+        scene = Scene(t=t, T=T, N=N, D=D, Ec=float(row.get("Ec", 1e4)), protocol=protocol)
+        path = out / f"N{N}_t{t:g}_T{T:g}_{end}.lammpstrj"
+        res = LammpsRunner().run(scene, dump={"path": str(path), "every": every})
+        shape = Trajectory(path).snap_shape()
+        beams = {}
+        for beam, tau in (("thin", t), ("thick", T)):
+            b = dict(shape.get(beam, {}))
+            if b:
+                b["anti_over_sym"] = (b["transit_antisymmetric"] / abs(b["symmetric"])
+                                      if b.get("transit_antisymmetric") is not None and b["symmetric"] else None)
+            if res.eps_snap is not None:
+                b["eps_over_pandey"] = res.eps_snap / (PANDEY * tau ** 2)
+            beams[beam] = b
+        ends.append(EndShape(end=end, D=D, outcome=res.outcome, eps_snap=res.eps_snap, beams=beams))
+    return SnapShapes(t=t, T=T, N=N, dstar=float(row["dstar"]), ends=ends, protocol=asdict(protocol),
+                      wall_s=time.perf_counter() - start)

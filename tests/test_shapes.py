@@ -1,0 +1,81 @@
+"""Snap shapes at the bracket ends, the sweep row's final settings, and the extrapolation in N."""
+import json
+import sqlite3
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+
+import beadchain as bc
+from beadchain.errors import ParameterError
+from beadchain.study.nconv import extrapolate, fit_power
+from beadchain.study.shapes import final_protocol, snap_shapes
+from beadchain.study.sweep import COLUMNS, connect, read_rows, write_row
+
+
+def _row(t, T, N, lo, hi, rate_factor):
+    p = json.dumps(dict(asdict(bc.Protocol()), rate_factor=rate_factor, decide_early=True))
+    return dict(t=t, T=T, N=N, Ec=1e4, status="ok", lo=lo, hi=hi, dstar=0.5 * (lo + hi), final_protocol=p)
+
+
+@pytest.mark.parametrize("t,T,lo,hi,rate,thick_shape", [
+    # near-equal beams: the thick beam snaps asymmetrically (it tilts by about its buckled amplitude)
+    (0.02, 0.025, 0.052941827286361966, 0.0530386367409324, 0.02, "asymmetric"),
+    # T/t = 3: it snaps through its symmetric mode
+    (0.02, 0.06, 0.100779715, 0.10087366750000001, 0.08, "symmetric"),
+])
+def test_snap_shapes_on_both_sides_of_dstar(tmp_path, t, T, lo, hi, rate, thick_shape):
+    s = snap_shapes(_row(t, T, 4, lo, hi, rate), tmp_path)
+    row = s.row()
+    assert (row["outcome_lo"], row["outcome_hi"]) == ("thick", "thin")
+    assert row["thick_shape_lo"] == thick_shape
+    assert row["thin_shape_lo"] == "symmetric"  # the beam that does not snap keeps its shape
+    assert row["thick_eps_snap_over_pandey"] == pytest.approx(row["eps_snap_lo"] / (6.73 * T * T))
+    assert row["thin_eps_snap_over_pandey"] == pytest.approx(row["eps_snap_hi"] / (6.73 * t * t))
+    assert s.protocol["rate_factor"] == rate and s.protocol["decide_early"] is False
+
+
+def test_final_protocol_is_required_and_used():
+    with pytest.raises(ParameterError, match="final_protocol"):
+        final_protocol(dict(t=0.02, T=0.03, N=4))
+    p = final_protocol(dict(final_protocol=json.dumps(dict(rate_factor=0.005, push=3e-5, decide_early=True))))
+    assert (p.rate_factor, p.push, p.decide_early) == (0.005, 3e-5, False)
+
+
+def test_an_old_database_gains_the_final_protocol_column(tmp_path):
+    db = tmp_path / "old.sqlite"
+    old = [c for c in COLUMNS if c != "final_protocol"]
+    conn = sqlite3.connect(db)
+    conn.execute(f"CREATE TABLE results ({', '.join(c + (' TEXT PRIMARY KEY' if c == 'task_key' else '') for c in old)})")
+    conn.execute("INSERT INTO results (task_key, t_thin, t_thick, N, status) VALUES ('k', 0.02, 0.03, 2, 'ok')")
+    conn.commit()
+    conn.close()
+    rows = read_rows(db)
+    assert rows[0]["final_protocol"] is None and rows[0]["t"] == 0.02
+    conn = connect(db)
+    assert write_row(conn, dict(task_key="k2", t=0.02, T=0.04, N=2, Ec=1e4, tol=1e-4, protocol="{}", status="ok",
+                                final_protocol='{"rate_factor": 0.02}'))
+    assert {r["task_key"]: r["final_protocol"] for r in read_rows(db)}["k2"] == '{"rate_factor": 0.02}'
+
+
+def test_extrapolation_recovers_the_limit_of_either_power_law():
+    Ns = np.array([8, 16, 32, 62, 128])
+    rng = np.random.default_rng(1)
+    for p, a in ((1, -0.8), (2, -3.0)):
+        err = np.full(len(Ns), 2e-4)
+        lam = 1.48 + a / Ns**p + rng.normal(0, 2e-4, len(Ns))
+        f = fit_power(Ns, lam, err, p)
+        assert abs(f["lambda_inf"] - 1.48) < 3 * f["se"]
+        ex = extrapolate(Ns, lam, err, n_min=16)
+        # the quoted uncertainty covers the true limit whichever power the data follow
+        assert abs(ex["lambda_inf"] - 1.48) <= ex["uncertainty"]
+    # the wrong power misfits: its chi2_red is large when the data follow the other one
+    lam = 1.48 - 3.0 / Ns**2
+    assert fit_power(Ns[:4], lam[:4], np.full(4, 1e-5), 1)["chi2_red"] > 100
+
+
+def test_extrapolation_refuses_too_few_points():
+    with pytest.raises(ParameterError, match="n_min"):
+        extrapolate([8, 16, 32], [1.4, 1.45, 1.47], [1e-3] * 3, n_min=32)
+    with pytest.raises(ParameterError, match="err"):
+        fit_power([16, 32], [1.4, 1.45], [0.0, 1e-3], 1)
