@@ -12,13 +12,14 @@ Stages (each resumes: the sweep's SQLite database and the shape records in --out
   2. fit     paper_sweep.csv (N,t,T,dstar,err, ...), lambda.md / lambda.json (lambda per N,
              overall and per T/t band, weighted by err, beside the paper), the figures
              dstar_vs_sum, lambda_collapse, dstar_plane (PNG and PDF).
-  3. shapes  both bracket ends of every N = 4 and 62 D* run again in full with a trajectory:
+  3. shapes  both bracket ends of every N = 2, 4 and 62 D* run again in full with a trajectory:
              each beam's shape just before its snap (symmetric / asymmetric) and eps_s over
              Pandey's 6.73 tau^2 -> shapes.csv, shapes.jsonl, snap_shapes_n62 / _n4 figures.
   4. nconv   lambda_N at the pairs of data/pairs/nconv.csv -> lambda_vs_N.csv, its
              extrapolation to N -> infinity (lambda_vs_N.json) and the figure lambda_vs_N.
 Wall times per stage go to reproduce.md.  --report-only skips the computing of stages 1 and 3
-and reports what the database and the shape records hold.
+and reports what the database and the shape records hold; --stage sweep / --stage shapes
+computes only that one.
 """
 from __future__ import annotations
 
@@ -123,7 +124,7 @@ def legacy_protocol(row: dict, cache: Path):
     return json.dumps(p, sort_keys=True)
 
 
-def stage_shapes(out: Path, compute: bool, Ns=(4, 62)):
+def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
     from beadchain.analysis.plots import shape_figures
     from beadchain.errors import BeadchainError
     from beadchain.study.shapes import snap_shapes
@@ -167,7 +168,7 @@ def stage_shapes(out: Path, compute: bool, Ns=(4, 62)):
             w.writerows(recs)
     figs = {}
     for N in Ns:
-        if any(r["N"] == N for r in recs):
+        if N > 2 and any(r["N"] == N for r in recs):  # N = 2 has no antisymmetric mode
             figs.update(shape_figures(recs, out, N=N))
     return recs, figs, wall
 
@@ -205,13 +206,16 @@ def main():
     ap.add_argument("--nconv-N", type=int, action="append", default=None,
                     help=f"N of the convergence study (repeat). [default: {', '.join(map(str, NCONV_N))}]")
     ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
+    ap.add_argument("--stage", action="append", choices=["sweep", "shapes"], default=None,
+                    help="Compute only these stages (repeat); the reports are always written. [default: both]")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     nconv_N = tuple(args.nconv_N or NCONV_N)
     walls = {}
     t0 = time.perf_counter()
-    if not args.report_only:
+    stages = set() if args.report_only else set(args.stage or ["sweep", "shapes"])
+    if "sweep" in stages:
         summary = stage_sweep(out, args.workers, args.tol, nconv_N)
         print("sweep:", summary)
     walls["sweep"] = time.perf_counter() - t0
@@ -219,7 +223,7 @@ def main():
     lines, figs = stage_fit(out, args.max_sum)
     walls["fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    recs, sfigs, _ = stage_shapes(out, compute=not args.report_only)
+    recs, sfigs, _ = stage_shapes(out, compute="shapes" in stages)
     walls["shapes"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     nrows, ex, nfigs = stage_nconv(out, nconv_N)
