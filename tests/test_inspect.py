@@ -121,3 +121,18 @@ def test_animation_has_labelled_axes_and_holds_the_clamps(thin_run, tmp_path, mo
     # every bead, the clamp pairs at y = -+(1/2 + 1/N) included, lies inside the limits
     assert x0 < beads[:, 0].min() and beads[:, 0].max() < x1 and y0 < beads[:, 1].min() and beads[:, 1].max() < y1
     assert beads[:, 1].max() >= 0.5 + 1 / 4 - 1e-6
+
+
+def test_a_dump_ends_on_the_state_the_run_was_decided_on(tmp_path):
+    # after contact the run halts on its checks (every check_every_after steps), which are not
+    # frames of the dump (every check_every steps) at this rate: the last state is appended
+    p = bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08)
+    path = tmp_path / "lo.lammpstrj"
+    res = bc.run(bc.Scene(0.02, 0.03, 4, 0.05986191, protocol=p), dump={"path": str(path)})
+    traj = Trajectory(path)
+    d = traj.derive()
+    assert res.outcome == d["outcome"] == "thick"
+    assert d["frame_decided"] == len(traj.eps) - 1
+    assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-3)
+    shape = traj.snap_shape()
+    assert shape["thick"]["shape"] == "asymmetric" and shape["thin"]["shape"] == "symmetric"

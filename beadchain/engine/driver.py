@@ -95,6 +95,10 @@ class Driver(abc.ABC):
     def strain_record(self) -> StrainRecord:
         """How the frames of the requested dump map to strain."""
 
+    def finish_dump(self):
+        """Make the requested dump end with the run's last state (the one the outcome was
+        decided on); called once the loop has stopped, before the dump is published."""
+
     @property
     @abc.abstractmethod
     def steps(self) -> int:

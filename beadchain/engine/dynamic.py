@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import after_contact, write_inputs
+from .inputs import after_contact, lammps_quote, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 
@@ -52,6 +52,7 @@ class DynamicDriver(Driver):
         super().__init__(scene, folder, numerics, start, dump)
         num = numerics
         self.dump_every = None
+        self.dump_path = None if dump is None else dump.path
         spec = None
         if dump is not None:
             self.dump_every = dump.every or num.check_every
@@ -104,6 +105,15 @@ class DynamicDriver(Driver):
 
     def series(self) -> np.ndarray:
         return read_series(self.paths["series"])
+
+    def finish_dump(self):
+        # frames are written every dump_every steps; the run halts on a check after contact
+        # (every check_every_after steps), which need not be a frame: append the last state
+        if self.dump_every is None or self._step % self.dump_every == 0:
+            return
+        self.lmp.command("undump traj")
+        self.lmp.command(f"write_dump all custom {lammps_quote(self.dump_path)} id mol type x y z diameter "
+                         "modify format float %.17g sort id append yes")
 
     def strain_record(self) -> StrainRecord:
         num = self.num

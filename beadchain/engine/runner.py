@@ -120,6 +120,7 @@ class LammpsRunner:
             outcome, eps_c = self._loop(drv, num, start)
             series = drv.series()
             if target is not None:
+                drv.finish_dump()
                 publish_dump(spec.path, target, scene, num, drv.strain_record())
         except BeadchainError:  # a refused path or an explained failure (BudgetExceededError included)
             raise
