@@ -60,6 +60,42 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N):
     return run_sweep(unique, out / "results.sqlite", workers=workers)
 
 
+def seed_from_regimes(out: Path, tol: float):
+    """Put the regime table's default D* (data/results/regimes.csv: the same verified defaults,
+    made by scripts/regimes.py) into the database for the sweep's N = 62 pairs it holds, so the
+    sweep does not search them again.  The rows say so in their message."""
+    from dataclasses import asdict
+
+    import beadchain as bc
+    from beadchain.study.sweep import connect, task_key, write_row
+
+    wanted = set(_pairs("paper_n62.csv"))
+    conn = connect(out / "results.sqlite")
+    added = []
+    try:
+        with open(HERE / "data" / "results" / "regimes.csv", newline="") as fh:
+            for r in csv.DictReader(fh):
+                t, T, N = float(r["t"]), float(r["T"]), int(r["N"])
+                if N != 62 or (t, T) not in wanted or r["status"] != "converged":
+                    continue
+                p0 = bc.Protocol()
+                final = dict(asdict(p0), decide_early=True, push=float(r["final_push"]),
+                             rate_factor=float(r["final_rate_factor"]))
+                if final["rate_factor"] != p0.rate_factor:  # refined: the approach is kept at the default rate
+                    final["approach_rate_factor"] = p0.rate_factor
+                row = dict(task_key=task_key(t, T, N, 1e4, tol, p0), t=t, T=T, N=N, Ec=1e4, tol=tol,
+                           protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
+                           message="seeded from data/results/regimes.csv (scripts/regimes.py, the same verified defaults)",
+                           dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]), err=float(r["err"]),
+                           outcome_lo="thick", outcome_hi="thin", clean=int(r["clean"]), runs=int(r["runs"]),
+                           wall_s=float(r["wall_s"]), final_protocol=json.dumps(final, sort_keys=True))
+                if write_row(conn, row):
+                    added.append((t, T))
+    finally:
+        conn.close()
+    return added
+
+
 def _rows(out: Path, Ns, pairs=None):
     from beadchain.study.sweep import read_rows
 
@@ -206,6 +242,8 @@ def main():
     ap.add_argument("--nconv-N", type=int, action="append", default=None,
                     help=f"N of the convergence study (repeat). [default: {', '.join(map(str, NCONV_N))}]")
     ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
+    ap.add_argument("--seed-regimes", action="store_true",
+                    help="Take the N = 62 D* that data/results/regimes.csv holds for sweep pairs instead of searching them again.")
     ap.add_argument("--stage", action="append", choices=["sweep", "shapes"], default=None,
                     help="Compute only these stages (repeat); the reports are always written. [default: both]")
     args = ap.parse_args()
@@ -213,6 +251,8 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     nconv_N = tuple(args.nconv_N or NCONV_N)
     walls = {}
+    if args.seed_regimes:
+        print("seeded from regimes.csv:", seed_from_regimes(out, args.tol))
     t0 = time.perf_counter()
     stages = set() if args.report_only else set(args.stage or ["sweep", "shapes"])
     if "sweep" in stages:
