@@ -135,3 +135,30 @@ def test_a_push_too_large_is_caught_and_refined_n2(tmp_path):
     assert "push" in first["flipped"] and first["dstar"] > 0.1225
     assert res.protocol["push"] <= 0.01 and res.status == "converged"
     assert abs(res.dstar - 0.1183) < 1e-3 + res.err
+
+
+def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path, monkeypatch):
+    # each approach path a batch needs is computed once, before the batch goes to the pool;
+    # the bracket is the one the search finds when every worker computes the paths itself
+    from beadchain.engine import approach
+    from beadchain.search import dstar
+
+    real = dstar.Evaluator._prepare
+    prepared = []
+
+    def spy(self, scenes):
+        before = dict(self._approached)
+        real(self, scenes)
+        prepared.extend(k for k in self._approached if k not in before)
+
+    results = {}
+    for name in ("shared", "each"):
+        monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path / name))
+        monkeypatch.setattr(dstar.Evaluator, "_prepare", spy if name == "shared" else (lambda self, scenes: None))
+        approach._memo.clear()
+        results[name] = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, workers=2, cache=tmp_path / name / "runs.jsonl")
+    a, b = results["shared"], results["each"]
+    assert (a.lo, a.hi, a.status) == (b.lo, b.hi, b.status) and a.status == "converged"
+    # the default settings and the push / 10 and imperfection / 10 checks: one path each, once
+    assert len(prepared) == len(set(prepared)) >= 3
+    assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(set(prepared))

@@ -91,6 +91,19 @@ def _run_one(scene_dict: dict) -> dict:
                 wall_s=res.wall_s, steps=res.steps)
 
 
+def _prepare_approach(scene_dict: dict) -> bool:
+    """Compute (or load) the approach path a scene starts from, into the disk cache; False if
+    that failed (the run itself then reports why)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from ..engine.approach import approach_for
+
+    try:
+        approach_for(Scene.from_dict(scene_dict))
+    except Exception:  # the run that needs it raises the explained error
+        return False
+    return True
+
+
 class Evaluator:
     """Runs scenes of one pair, several at once, through the cache; retries an unresolved
     run once with eps_max doubled."""
@@ -100,11 +113,32 @@ class Evaluator:
         self.store = store
         self.pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
+        self._approached: dict = {}  # approach key -> the largest D it was prepared for
+
+    def _prepare(self, scenes: Sequence[Scene]):
+        """Before a batch goes to the pool, compute each approach path it needs that this search
+        has not prepared yet, one process per path and in parallel, into the disk cache: else
+        every worker that starts a run of a new setting computes the same path at once."""
+        from ..engine.approach import NO_DISK, key
+
+        if self.pool is None or os.environ.get(NO_DISK):
+            return  # one process: its memory shares the path; no disk cache: nothing to share through
+        need = {}
+        for s in scenes:
+            k = key(s)
+            if s.D > self._approached.get(k, -math.inf) and (k not in need or s.D > need[k].D):
+                need[k] = s
+        if len(need) == 0 or len(need) == len(scenes):
+            return  # nothing to share: a path per run
+        for k, ok in zip(need, self.pool.map(_prepare_approach, [s.to_dict() for s in need.values()])):
+            if ok:
+                self._approached[k] = need[k].D
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
         out: List[Optional[dict]] = [self.store.get(s) for s in scenes]
         todo = [i for i, r in enumerate(out) if r is None]
+        self._prepare([scenes[i] for i in todo])
         dicts = [scenes[i].to_dict() for i in todo]
         results = list(self.pool.map(_run_one, dicts)) if self.pool else [_run_one(d) for d in dicts]
         for i, r in zip(todo, results):
