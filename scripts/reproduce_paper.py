@@ -173,7 +173,10 @@ def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
             done[(r["N"], r["t"], r["T"], r["dstar"])] = r
     rows = [r for r in _rows(out, Ns) if r["status"] == "ok"]
     wall = 0.0
-    for r in sorted(rows, key=lambda r: (r["N"], r["t"] + r["T"])):
+    def rate(r):  # the cheap ones first: a D* refined to a slow rate has slow shape runs
+        return json.loads(r["final_protocol"])["rate_factor"] if r.get("final_protocol") else 1.0
+
+    for r in sorted(rows, key=lambda r: (r["N"], -rate(r), r["t"] + r["T"])):
         if (r["N"], r["t"], r["T"], r["dstar"]) in done or not compute:
             continue
         if not r.get("final_protocol"):
