@@ -213,26 +213,32 @@ def lambda_figures(rows, fits: dict, paper: dict, out: Path, max_sum: float) -> 
     return paths
 
 
-SHAPE_COLORS = {"symmetric": "tab:blue", "asymmetric": "tab:red", None: "tab:gray"}
-
-
 def shape_figures(rows, out: Path, N: int = 62) -> dict:
     """lambda_N against T/t coloured by the thick beam's shape at its snap (the lower bracket
-    end), and each beam's snap strain over Pandey's 6.73 tau^2 against T/t; PNG and PDF.
+    end: its largest antisymmetric amplitude through the snap over its buckled symmetric one,
+    0 for a symmetric snap; open markers where that is under half, filled where over), and
+    each beam's snap strain over Pandey's 6.73 tau^2 against T/t; PNG and PDF.
 
-    ``rows`` are flat snap-shape rows (:meth:`beadchain.study.shapes.SnapShapes.row`)."""
+    ``rows`` are flat snap-shape rows (:meth:`beadchain.study.shapes.SnapShapes.row`) with err."""
     from . import style
 
     plt = style.pyplot()
-    sel = sorted((r for r in rows if r["N"] == N), key=lambda r: r["ratio"])
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.4, 3.0))
-    for shape, c in SHAPE_COLORS.items():
-        pts = [r for r in sel if r.get("thick_shape_lo") == shape]
-        if not pts:
-            continue
-        ax1.errorbar([r["ratio"] for r in pts], [r["lambda"] for r in pts],
-                     yerr=[(r.get("err") or 0.0) / (r["t"] + r["T"]) for r in pts], fmt="o", color=c,
-                     label=f"thick beam {shape or 'n/a'} at its snap")
+    sel = sorted((r for r in rows if r["N"] == N and r.get("thick_anti_over_sym_lo") is not None),
+                 key=lambda r: r["ratio"])
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.6, 3.0))
+    x = np.array([r["ratio"] for r in sel])
+    y = np.array([r["lambda"] for r in sel])
+    e = np.array([(r.get("err") or 0.0) / (r["t"] + r["T"]) for r in sel])
+    a = np.array([r["thick_anti_over_sym_lo"] for r in sel])
+    ax1.errorbar(x, y, yerr=e, fmt="none", ecolor="0.6", lw=0.8, zorder=1)
+    asym = a > 0.5
+    sc = None
+    for mask, label, face in ((asym, "asymmetric (> 0.5)", True), (~asym, "symmetric (< 0.5)", False)):
+        if np.any(mask):
+            sc = ax1.scatter(x[mask], y[mask], c=a[mask], cmap="coolwarm", vmin=0.0, vmax=1.0, s=28, zorder=2,
+                             edgecolors="k", linewidths=0.6, marker="o" if face else "s", label=f"thick beam {label}")
+    if sc is not None:
+        fig.colorbar(sc, ax=ax1, label="thick beam at its snap: antisym. / sym.")
     ax1.set_xlabel(style.RATIO)
     ax1.set_ylabel(style.LAMBDA)
     ax1.set_title(f"$N$ = {N}")
