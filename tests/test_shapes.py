@@ -79,3 +79,17 @@ def test_extrapolation_refuses_too_few_points():
         extrapolate([8, 16, 32], [1.4, 1.45, 1.47], [1e-3] * 3, n_min=32)
     with pytest.raises(ParameterError, match="err"):
         fit_power([16, 32], [1.4, 1.45], [0.0, 1e-3], 1)
+
+
+def test_shape_and_n_convergence_figures_are_written(tmp_path):
+    from beadchain.analysis.plots import lambda_vs_N_figure, shape_figures
+
+    rows = [dict(N=62, t=0.02, T=T, ratio=T / 0.02, **{"lambda": 1.5}, err=1e-4, thick_anti_over_sym_lo=a,
+                 thick_eps_snap_over_pandey=p, thin_eps_snap_over_pandey=5 * p)
+            for T, a, p in ((0.03, 0.55, 1.1), (0.06, 0.01, 0.7))]
+    paths = shape_figures(rows, tmp_path, N=62)
+    assert {p.name for p in paths.values()} == {"snap_shapes_n62.png", "snap_shapes_n62.pdf"}
+    nrows = [dict(N=N, t=0.02, T=0.06, dstar=0.08 * (1.53 - 1.0 / N), err=1e-4) for N in (16, 32, 62)]
+    ex = {(0.02, 0.06): extrapolate([16, 32, 62], [r["dstar"] / 0.08 for r in nrows], [1e-4 / 0.08] * 3)}
+    paths = lambda_vs_N_figure(nrows, ex, tmp_path, {"fem": {"lambda": 1.478, "err": 0.002}})
+    assert all(p.exists() and p.stat().st_size > 1000 for p in paths.values()) and len(paths) == 2
