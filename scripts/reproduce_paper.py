@@ -228,9 +228,13 @@ def stage_nconv(out: Path, nconv_N):
     ex = {}
     for pair in pairs:
         sel = [r for r in rows if (r["t"], r["T"]) == pair]
-        if sum(1 for r in sel if r["N"] >= 16) >= 2:
+        # the largest N, where the lowest power of 1/N dominates: N >= 32 with three or more of
+        # them, else N >= 16
+        n_min = 32 if sum(1 for r in sel if r["N"] >= 32) >= 3 else 16
+        if sum(1 for r in sel if r["N"] >= n_min) >= 2:
             s = sum(pair)
-            ex[pair] = extrapolate([r["N"] for r in sel], [r["dstar"] / s for r in sel], [r["err"] / s for r in sel])
+            ex[pair] = extrapolate([r["N"] for r in sel], [r["dstar"] / s for r in sel], [r["err"] / s for r in sel],
+                                   n_min=n_min)
     figs = lambda_vs_N_figure(rows, ex, out, paper_reference()) if rows else {}
     (out / "lambda_vs_N.json").write_text(json.dumps({f"{t:g},{T:g}": v for (t, T), v in ex.items()}, indent=1))
     return rows, ex, figs
