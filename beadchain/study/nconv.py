@@ -2,8 +2,9 @@
 
 The chain's discretisation error is a power series in 1/N.  The extrapolation fits
 lambda_N = lambda_inf + a / N^p for p = 1 and p = 2 (weighted by each D*'s err) over the
-largest N measured, and reports both: the spread between them is part of the uncertainty
-(a single model's standard error would hide which power the data follow).
+largest N measured, and averages the two with weights exp(-chi^2 / 2) (how well each power
+describes the points): the quoted uncertainty holds both fits' standard errors and their
+spread, so a single model's standard error cannot hide which power the data follow.
 """
 from __future__ import annotations
 
@@ -37,14 +38,22 @@ def fit_power(Ns: Sequence[int], lams: Sequence[float], errs: Sequence[float], p
 
 
 def extrapolate(Ns: Sequence[int], lams: Sequence[float], errs: Sequence[float], n_min: int = 16) -> Dict[str, object]:
-    """Both power laws over N >= n_min; the quoted value is their mean, its uncertainty the
-    larger standard error plus half their difference."""
+    """Both power laws over N >= n_min, averaged with weights exp(-chi^2 / 2); the uncertainty
+    is the square root of sum w (se^2 + (lambda_p - lambda)^2)."""
     N = np.asarray(Ns, int)
     keep = N >= n_min
     if keep.sum() < 2:
         raise ParameterError("n_min", n_min, f"leaves {int(keep.sum())} values of N (need 2 or more)")
     sel = [np.asarray(x, float)[keep] for x in (Ns, lams, errs)]
     fits = [fit_power(*sel, p=p) for p in (1, 2)]
+    dof = int(keep.sum()) - 2
+    chi2 = np.array([f["chi2_red"] * dof if dof > 0 else 0.0 for f in fits])
+    w = np.exp(-0.5 * (chi2 - chi2.min()))
+    w /= w.sum()
     vals = np.array([f["lambda_inf"] for f in fits])
-    unc = max(f["se"] for f in fits) + 0.5 * abs(vals[0] - vals[1])
-    return {"lambda_inf": float(vals.mean()), "uncertainty": float(unc), "fits": fits, "n_min": int(n_min)}
+    ses = np.array([f["se"] for f in fits])
+    mean = float(w @ vals)
+    unc = float(np.sqrt(w @ (ses**2 + (vals - mean) ** 2)))
+    for f, wk in zip(fits, w):
+        f["weight"] = float(wk)
+    return {"lambda_inf": mean, "uncertainty": unc, "fits": fits, "n_min": int(n_min)}
