@@ -14,7 +14,7 @@ Stages (each resumes: the sweep's SQLite database and the shape records in --out
              dstar_vs_sum, lambda_collapse, dstar_plane (PNG and PDF).
   3. shapes  both bracket ends of every N = 2, 4 and 62 D* run again in full with a trajectory:
              each beam's shape just before its snap (symmetric / asymmetric) and eps_s over
-             Pandey's 6.73 tau^2 -> shapes.csv, shapes.jsonl, snap_shapes_n62 / _n4 figures.
+             Pandey's 6.73 tau^2 -> shapes.csv, shapes.md, shapes.jsonl, snap_shapes_n62 / _n4 figures.
   4. nconv   lambda_N at the pairs of data/pairs/nconv.csv -> lambda_vs_N.csv, its
              extrapolation to N -> infinity (lambda_vs_N.json) and the figure lambda_vs_N.
 Wall times per stage go to reproduce.md.  --report-only skips the computing of stages 1 and 3
@@ -205,6 +205,23 @@ def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
             w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             w.writeheader()
             w.writerows(recs)
+    def f(v, fmt=".3f"):
+        return "-" if v is None else format(v, fmt)
+
+    lines = ["# Snap shapes at both bracket ends", "",
+             "anti/sym: the beam's largest antisymmetric amplitude through the snap over its buckled symmetric "
+             "amplitude (label: asymmetric above 0.5); eps_s / 6.73 tau^2: the snap strain over Pandey et al.'s "
+             "threshold. Lower end (D < D*): the thick beam snaps; upper end: the thin one. N = 2 has no "
+             "antisymmetric mode.", "",
+             "| N | t | T | T/t | lambda | rate_factor | thick at lo: anti/sym | shape | thick eps_s / 6.73 T^2 | "
+             "thin at hi: anti/sym | shape | thin eps_s / 6.73 t^2 | outcomes lo, hi |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in recs:
+        lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['ratio']:.3g} | {r['lambda']:.4f} | {r['rate_factor']:g} | "
+                     f"{f(r['thick_anti_over_sym_lo'])} | {r['thick_shape_lo'] or '-'} | {f(r['thick_eps_snap_over_pandey'])} | "
+                     f"{f(r['thin_anti_over_sym_hi'])} | {r['thin_shape_hi'] or '-'} | {f(r['thin_eps_snap_over_pandey'])} | "
+                     f"{r['outcome_lo']}, {r['outcome_hi']} |")
+    (out / "shapes.md").write_text("\n".join(lines) + "\n")
     figs = {}
     for N in Ns:
         if N > 2 and any(r["N"] == N for r in recs):  # N = 2 has no antisymmetric mode
