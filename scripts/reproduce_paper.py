@@ -294,13 +294,22 @@ def main():
     walls["nconv"] = time.perf_counter() - t0
     from beadchain.study.sweep import read_rows
 
-    task_wall = sum(r["wall_s"] or 0.0 for r in read_rows(out / "results.sqlite"))
+    all_rows = read_rows(out / "results.sqlite")
+    task_wall = sum(r["wall_s"] or 0.0 for r in all_rows)
     shape_wall = sum(r.get("wall_s") or 0.0 for r in recs)
     rep = ["# reproduce_paper.py: wall times", "",
-           "| stage | this invocation, s |", "|---|---|"] + [f"| {k} | {v:.0f} |" for k, v in walls.items()]
-    rep += ["", f"sum of the D* searches' own wall times in the database: {task_wall:.0f} s "
-            f"({len(read_rows(out / 'results.sqlite'))} tasks); of the shape runs: {shape_wall:.0f} s ({len(recs)} D*)",
-            f"cores: {os.cpu_count()}"]
+           "What the results cost: each D* search's own wall time (one worker per search) and each shape run's, "
+           "summed from the database and the shape records, whatever invocation made them.", "",
+           "| part | tasks | wall s |", "|---|---|---|"]
+    for N in sorted({r["N"] for r in all_rows}):
+        sel = [r for r in all_rows if r["N"] == N]
+        seeded = [r for r in sel if (r.get("message") or "").startswith("seeded")]
+        note = f" ({len(seeded)} seeded from regimes.csv, 2 workers each, {sum(r['wall_s'] for r in seeded):.0f} s)" if seeded else ""
+        rep.append(f"| D* searches, N = {N} | {len(sel)}{note} | {sum(r['wall_s'] or 0.0 for r in sel):.0f} |")
+    rep += [f"| D* searches, all | {len(all_rows)} | {task_wall:.0f} |",
+            f"| shape runs (both bracket ends) | {len(recs)} | {shape_wall:.0f} |", "",
+            "This invocation" + (" computed nothing (--report-only)" if args.report_only else "") + ": "
+            + ", ".join(f"{k} {v:.0f} s" for k, v in walls.items()) + f"; cores: {os.cpu_count()}"]
     (out / "reproduce.md").write_text("\n".join(rep) + "\n")
     print("\n".join(lines))
     for pair, e in ex.items():
