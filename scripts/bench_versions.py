@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import statistics
 import subprocess
 import tempfile
@@ -23,7 +24,7 @@ from pathlib import Path
 def one(python: str, args, cache: Path) -> dict:
     cmd = [python, "-m", "beadchain.cli", "dstar", "--t", str(args.t), "--T", str(args.T), "--N", str(args.N),
            "--tol", str(args.tol), "--workers", str(args.workers), "--cache", str(cache / "runs.jsonl"), "--json"]
-    env = dict(__import__("os").environ, BEADCHAIN_CACHE=str(cache), OMP_NUM_THREADS="1")
+    env = dict(os.environ, BEADCHAIN_CACHE=str(cache), OMP_NUM_THREADS="1")
     start = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - start

@@ -50,8 +50,7 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N):
     cache = str(out / "runs.jsonl")
     tasks = (make_tasks(_pairs("paper_n2_n4.csv"), [2, 4], tol, protocol, 1e4, cache)
              + make_tasks(_pairs("paper_n62.csv"), [62], tol, protocol, 1e4, cache)
-             + make_tasks(_pairs("nconv.csv"), [n for n in nconv_N if n != 62], tol, protocol, 1e4, cache)
-             + make_tasks(_pairs("nconv.csv"), [62] if 62 in nconv_N else [], tol, protocol, 1e4, cache))
+             + make_tasks(_pairs("nconv.csv"), list(nconv_N), tol, protocol, 1e4, cache))
     seen, unique = set(), []
     for task in tasks:
         if task["key"] not in seen:

@@ -27,6 +27,8 @@ from ..engine.result import STATE_CODES, snap_strain
 from ..engine.dumpfile import DumpError, check_sidecar, scan_dump
 from ..model.scene import Scene
 
+PANDEY = 6.73  # Pandey et al. 2014: eps = 6.73 tau^2, asymmetric snapping of a transversely loaded buckled beam
+
 
 def read_sidecar(path: Path) -> dict:
     """The JSON file ``<dump>.json`` written beside a dump by ``beadchain run --dump``."""
@@ -220,7 +222,7 @@ class Trajectory:
         j = max(i, int(d["frame_decided"]))
         for name, tau, x0 in (("thin", self.scene.t, -0.5 * self.scene.D), ("thick", self.scene.T, 0.5 * self.scene.D)):
             u = self.beam(name)[k: j + 1, 2: self.scene.N + 1, 0] - x0
-            entry = dict(eps=float(self.eps[i]), pandey_eps=6.73 * tau**2, above_pandey=bool(self.eps[i] > 6.73 * tau**2))
+            entry = dict(eps=float(self.eps[i]), pandey_eps=PANDEY * tau**2, above_pandey=bool(self.eps[i] > PANDEY * tau**2))
             if self.scene.N < 3:
                 entry.update(symmetric=float(np.max(np.abs(u[: i - k + 1].mean(axis=1)))), antisymmetric=None,
                              transit_antisymmetric=None, shape=None)

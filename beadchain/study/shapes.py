@@ -17,7 +17,6 @@ from typing import Dict, List, Optional
 from ..errors import ParameterError
 from ..model.scene import Protocol, Scene
 
-PANDEY = 6.73  # eps = 6.73 tau^2: asymmetric snapping of a transversely loaded buckled beam
 
 
 @dataclass
@@ -63,9 +62,6 @@ class SnapShapes:
         r["thin_eps_snap_over_pandey"] = thin.get("eps_over_pandey")
         return r
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def final_protocol(row: dict) -> Protocol:
     """The settings a sweep row's search ended on, for full runs (no early decision)."""
@@ -80,10 +76,10 @@ def final_protocol(row: dict) -> Protocol:
 
 def snap_shapes(row: dict, out, protocol: Optional[Protocol] = None, every: Optional[int] = None) -> SnapShapes:
     """Run both ends of a sweep row's bracket in full with trajectories (into ``out``) and
-    classify each beam's shape just before the snap."""
+    classify each beam's shape through the snap."""
     import time
 
-    from ..analysis.trajectory import Trajectory
+    from ..analysis.trajectory import PANDEY, Trajectory
     from ..engine.runner import LammpsRunner
 
     if row.get("status", "ok") != "ok" or row.get("lo") is None or row.get("hi") is None:
