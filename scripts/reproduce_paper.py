@@ -42,7 +42,7 @@ def _pairs(name):
     return read_pairs(PAIRS / name)
 
 
-def stage_sweep(out: Path, workers: int, tol: float, nconv_N):
+def stage_sweep(out: Path, workers: int, tol: float, nconv_N, search_workers: int = 1):
     import beadchain as bc
     from beadchain.study.sweep import make_tasks, run_sweep
 
@@ -56,7 +56,7 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N):
         if task["key"] not in seen:
             seen.add(task["key"])
             unique.append(task)
-    return run_sweep(unique, out / "results.sqlite", workers=workers)
+    return run_sweep(unique, out / "results.sqlite", workers=workers, search_workers=search_workers)
 
 
 def seed_from_regimes(out: Path, tol: float):
@@ -264,6 +264,9 @@ def main():
     ap.add_argument("--max-sum", type=float, default=0.15)
     ap.add_argument("--nconv-N", type=int, action="append", default=None,
                     help=f"N of the convergence study (repeat). [default: {', '.join(map(str, NCONV_N))}]")
+    ap.add_argument("--search-workers", type=int, default=1,
+                    help="Run the unfinished sweep tasks one after another, each search with this many workers "
+                         "(for a few long tasks, fewer than the cores). [default: 1, tasks in parallel on dask]")
     ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
     ap.add_argument("--seed-regimes", action="store_true",
                     help="Take the N = 62 D* that data/results/regimes.csv holds for sweep pairs instead of searching them again.")
@@ -279,7 +282,7 @@ def main():
     t0 = time.perf_counter()
     stages = set() if args.report_only else set(args.stage or ["sweep", "shapes"])
     if "sweep" in stages:
-        summary = stage_sweep(out, args.workers, args.tol, nconv_N)
+        summary = stage_sweep(out, args.workers, args.tol, nconv_N, args.search_workers)
         print("sweep:", summary)
     walls["sweep"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -297,13 +300,16 @@ def main():
     task_wall = sum(r["wall_s"] or 0.0 for r in all_rows)
     shape_wall = sum(r.get("wall_s") or 0.0 for r in recs)
     rep = ["# reproduce_paper.py: wall times", "",
-           "What the results cost: each D* search's own wall time (one worker per search) and each shape run's, "
+           "What the results cost: each D* search's own wall time (one worker per search unless noted) and each shape run's, "
            "summed from the database and the shape records, whatever invocation made them.", "",
            "| part | tasks | wall s |", "|---|---|---|"]
     for N in sorted({r["N"] for r in all_rows}):
         sel = [r for r in all_rows if r["N"] == N]
         seeded = [r for r in sel if (r.get("message") or "").startswith("seeded")]
-        note = f" ({len(seeded)} seeded from regimes.csv, 2 workers each, {sum(r['wall_s'] for r in seeded):.0f} s)" if seeded else ""
+        multi = [r for r in sel if (r.get("message") or "").startswith("searched with")]
+        notes = ([f"{len(seeded)} seeded from regimes.csv, 2 workers each, {sum(r['wall_s'] for r in seeded):.0f} s"]
+                 if seeded else []) + [f"{r['t']:g}, {r['T']:g}: {r['message']}, {r['wall_s']:.0f} s" for r in multi]
+        note = f" ({'; '.join(notes)})" if notes else ""
         rep.append(f"| D* searches, N = {N} | {len(sel)}{note} | {sum(r['wall_s'] or 0.0 for r in sel):.0f} |")
     rep += [f"| D* searches, all | {len(all_rows)} | {task_wall:.0f} |",
             f"| shape runs (both bracket ends) | {len(recs)} | {shape_wall:.0f} |", "",

@@ -232,3 +232,22 @@ def test_fit_json_and_figures(tmp_path):
     for stem in ("dstar_vs_sum", "lambda_collapse", "dstar_plane"):
         for ext in ("png", "pdf"):
             assert (tmp_path / "figs" / f"{stem}.{ext}").stat().st_size > 1000
+
+
+def test_search_workers_runs_the_tasks_in_process_with_multi_section(tmp_path):
+    """A few long tasks, fewer than the cores: each search gets the workers instead of each task."""
+    from beadchain.errors import ParameterError
+    from beadchain.study.sweep import run_sweep
+
+    db = tmp_path / "sweep.sqlite"
+    tasks = make_tasks([(0.02, 0.05)], [2], 1e-4, bc.Protocol(), 1e4, str(tmp_path / "runs.jsonl"))
+    with pytest.raises(ParameterError, match="search_workers"):
+        run_sweep(tasks, db, search_workers=0)
+    summary = run_sweep(tasks, db, search_workers=2)
+    assert summary["finished"] == 1 and summary["failed"] == 0
+    (row,) = read_rows(db)
+    assert row["message"] == "searched with 2 workers"
+    assert row["outcome_lo"] == "thick" and row["outcome_hi"] == "thin" and row["hi"] - row["lo"] <= 1e-4
+    # N = 2 is Bellini's truss: lambda 1.206-1.208 at every T/t in the paper sweep (data/results)
+    assert abs(row["dstar"] / 0.07 - 1.2068) < 0.002
+    assert run_sweep(tasks, db, search_workers=2)["skipped"] == 1

@@ -230,8 +230,9 @@ def run_task(task: dict) -> dict:
                lammps_version=lammps_version())
     start = time.perf_counter()
     try:
+        search_workers = int(task.get("search_workers", 1))
         res = find_dstar(Pair(task["t"], task["T"], task["N"], task["Ec"]), tol=task["tol"], protocol=protocol,
-                         workers=1, cache=task.get("cache"))
+                         workers=search_workers, cache=task.get("cache"))
         if res.status != "converged":
             raise BeadchainError(f"D* {res.dstar:.6g} +- {res.err:.2g} is {res.status}: {res.err_note}")
         row.update(status="ok", dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
@@ -240,6 +241,8 @@ def run_task(task: dict) -> dict:
                    eps_contact_lo=res.lo_run.get("eps_contact"), eps_contact_hi=res.hi_run.get("eps_contact"),
                    eps_b_thick=res.eps_b_thick, clean=int(res.clean), runs=len(res.runs), wall_s=res.wall_s,
                    final_protocol=json.dumps(res.protocol, sort_keys=True))
+        if search_workers > 1:
+            row["message"] = f"searched with {search_workers} workers"
     except BeadchainError as exc:  # reported, never turned into a number
         row.update(status="no-dstar", message=str(exc), wall_s=time.perf_counter() - start)
     row["finished_at"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -264,16 +267,33 @@ SCHEDULER_TIMEOUT = "10s"  # how long --scheduler is tried before it counts as u
 
 
 def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: Optional[str] = None,
-              progress: bool = True) -> dict:
-    """Run the unfinished tasks on dask, writing each finished one to the database."""
+              progress: bool = True, search_workers: int = 1) -> dict:
+    """Run the unfinished tasks on dask, writing each finished one to the database.
+
+    search_workers > 1 runs them instead one after another in this process, each search with that
+    many workers (distances at once): for a few long tasks, fewer than the cores."""
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ParameterError("workers", workers, "must be an integer >= 1 (default: one per core)")
+    if isinstance(search_workers, bool) or not isinstance(search_workers, int) or search_workers < 1:
+        raise ParameterError("search_workers", search_workers, "must be an integer >= 1")
     conn = connect(db)
     done = finished_keys(conn)
     todo = [t for t in tasks if t["key"] not in done]
     summary = dict(total=len(tasks), skipped=len(tasks) - len(todo), finished=0, failed=0)
     if not todo:
         conn.close()
+        return summary
+    if search_workers > 1:
+        start = time.perf_counter()
+        try:
+            for task in todo:
+                row = run_task(dict(task, search_workers=search_workers))
+                write_row(conn, row)
+                summary["finished"] += 1
+                summary["failed"] += row["status"] != "ok"
+        finally:
+            conn.close()
+        summary["wall_s"] = time.perf_counter() - start
         return summary
     from dask.distributed import Client, LocalCluster, as_completed
 
