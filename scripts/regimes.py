@@ -21,7 +21,6 @@ import csv
 import json
 import os
 import tempfile
-import time
 from pathlib import Path
 
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15

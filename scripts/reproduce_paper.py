@@ -106,11 +106,11 @@ def _rows(out: Path, Ns, pairs=None):
 
 def stage_fit(out: Path, max_sum: float):
     from beadchain.analysis.plots import lambda_figures
-    from beadchain.study.sweep import export_csv, fit_rows, paper_reference
+    from beadchain.study.sweep import fit_rows, paper_reference, write_csv
 
     sweep_pairs = {2: set(_pairs("paper_n2_n4.csv")), 4: set(_pairs("paper_n2_n4.csv")), 62: set(_pairs("paper_n62.csv"))}
     rows = [r for r in _rows(out, PAPER_N) if (r["t"], r["T"]) in sweep_pairs[r["N"]]]
-    n = export_csv(out / "results.sqlite", out / "paper_sweep.csv", rows=rows)
+    n = write_csv(rows, out / "paper_sweep.csv")
     ok = [r for r in rows if r["status"] == "ok"]
     fits = fit_rows(ok, max_sum)
     paper = paper_reference()

@@ -427,12 +427,18 @@ def with_lambda(row: dict) -> dict:
     return dict(row, **{"lambda": row["dstar"] / (row["t"] + row["T"]) if row.get("dstar") is not None else None})
 
 
-def export_csv(db, path, rows: Optional[Sequence[dict]] = None) -> int:
-    """Every task of a sweep database (or the given rows of it) as CSV (columns N,t,T,dstar,err
-    first); returns the rows written."""
+def export_csv(db, path) -> int:
+    """Every task of a sweep database as CSV (columns N,t,T,dstar,err first); returns the rows
+    written."""
+    return write_csv(read_rows(db), path)
+
+
+def write_csv(rows: Sequence[dict], path) -> int:
+    """Rows of a sweep database (:func:`read_rows`) as CSV, sorted by N, t, T; returns the rows
+    written."""
     import csv
 
-    rows = sorted(read_rows(db) if rows is None else rows, key=lambda r: (r["N"], r["t"], r["T"]))
+    rows = sorted(rows, key=lambda r: (r["N"], r["t"], r["T"]))
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=EXPORT_COLUMNS, extrasaction="ignore")
         w.writeheader()
