@@ -204,6 +204,7 @@ def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
             w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             w.writeheader()
             w.writerows(recs)
+
     def f(v, fmt=".3f"):
         return "-" if v is None else format(v, fmt)
 

@@ -18,7 +18,6 @@ from ..errors import ParameterError
 from ..model.scene import Protocol, Scene
 
 
-
 @dataclass
 class EndShape:
     """One bracket end: the run's outcome and snap strain, and each beam's shape there."""

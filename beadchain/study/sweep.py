@@ -283,14 +283,17 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
     if not todo:
         conn.close()
         return summary
+
+    def record(row):
+        write_row(conn, row)
+        summary["finished"] += 1
+        summary["failed"] += row["status"] != "ok"
+
     if search_workers > 1:
         start = time.perf_counter()
         try:
             for task in todo:
-                row = run_task(dict(task, search_workers=search_workers))
-                write_row(conn, row)
-                summary["finished"] += 1
-                summary["failed"] += row["status"] != "ok"
+                record(run_task(dict(task, search_workers=search_workers)))
         finally:
             conn.close()
         summary["wall_s"] = time.perf_counter() - start
@@ -325,10 +328,7 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
         futures = [client.submit(run_task, t, key=f"beadchain-{i}-{hash(t['key']) & 0xffffffff:x}", pure=False)
                    for i, t in enumerate(todo)]
         for fut in as_completed(futures):
-            row = fut.result()
-            write_row(conn, row)
-            summary["finished"] += 1
-            summary["failed"] += row["status"] != "ok"
+            record(fut.result())
             if bar is not None:
                 running = sum(1 for f in futures if f.status == "pending")
                 bar.set_postfix_str(f"running/queued {running}")
