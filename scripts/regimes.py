@@ -35,14 +35,15 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
           "diff", "within_1e-4", "within_err"]
 
 
-def search(t, T, N, protocol, tol, workers):
+def search(t, T, N, protocol, tol, workers, guess=None, spread=None):
     from beadchain.engine import approach
     from beadchain.search.dstar import Pair, find_dstar
 
     with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
         os.environ["BEADCHAIN_CACHE"] = cache
         approach._memo.clear()
-        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl")
+        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl",
+                          guess=guess, spread=spread)
 
 
 def main():
@@ -107,14 +108,19 @@ def main():
 
 
 def reference(t, T, N, dstar, err, workers) -> dict:
-    """The slow converged search of a pair, and how the default (dstar, err) compares with it."""
+    """The slow converged search of a pair, and how the default (dstar, err) compares with it.
+
+    It starts at the default's D* (``guess``, spread by twice its err): that changes how many runs
+    the bracketing takes, not the bracket, whose ends are outcomes of runs at the slow settings
+    (an end that lies outside the first points is found by stepping outward, as in any search).
+    """
     import beadchain as bc
     from beadchain.errors import BeadchainError
 
     p0 = bc.Protocol()
     slow = p0.replace(push=p0.push / 10, rate_factor=p0.rate_factor / 4)
     try:
-        r = search(t, T, N, slow, 5e-5, workers)
+        r = search(t, T, N, slow, 5e-5, workers, guess=dstar, spread=min(0.1, max(2.0 * err / dstar, 5e-4)))
     except BeadchainError as exc:
         return dict(ref_status="error: " + " ".join(str(exc).split())[:200])
     diff = dstar - r.dstar
