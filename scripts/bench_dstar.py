@@ -2,11 +2,18 @@
 """Benchmark of `beadchain dstar`: D*, error, runs and wall time for N = 2, 4, 62.
 
     python scripts/bench_dstar.py [--out results/bench] [--workers 2] [--tol 1e-4] [--pair t,T ...] [--compare-early]
+    python scripts/bench_dstar.py --pairs-from data/results/regimes.csv --N 2   # the regime set
 
 Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
 table.  Every search runs with the default protocol (verified, as always) and fresh
 caches, --repeat times, one after the other in one process, and the median wall time is
-reported, with the machine's core count.
+reported, with the machine's core count.  A (N, t, T) is written to bench_dstar.csv as soon
+as its repeats are done, and one already there is not measured again: an interrupted
+benchmark resumes.  With --pairs-from, the pairs are the rows of that regimes.csv for each N,
+and its converged reference (where there is one) is shown beside the measured D*.
+
+Goals (the issue "Every D* converged by default"): N = 2 <= 2 s, N = 4 <= 5 s, N = 62 <= 20 s,
+with <= 60 s allowed for now at T/t <= 1.5 and T/t >= 5.
 """
 from __future__ import annotations
 
@@ -16,6 +23,26 @@ import os
 from pathlib import Path
 
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
+RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
+FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
+          "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early"]
+
+
+def goal(N: int, t: float, T: float):
+    g = GOALS.get(N)
+    if g is not None and (T / t <= 1.5 + 1e-9 or T / t >= 5 - 1e-9):
+        return max(g, RELAXED_GOAL)
+    return g
+
+
+def regime_pairs(path: Path, Ns) -> dict:
+    """(N, t, T) -> the converged reference D* (or None) of the rows of a regimes.csv."""
+    out = {}
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if int(r["N"]) in Ns:
+                out[(int(r["N"]), float(r["t"]), float(r["T"]))] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
+    return dict(sorted(out.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1], kv[0][1] + kv[0][2])))
 
 
 def main():
@@ -24,6 +51,8 @@ def main():
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable) [default: 0.026,0.072]")
+    ap.add_argument("--pairs-from", default=None, help="a regimes.csv: its (t, T) rows for each --N (the regime set)")
+    ap.add_argument("--skip", action="append", default=[], help="N,t,T to leave out (repeatable)")
     ap.add_argument("--N", type=int, action="append", default=None)
     ap.add_argument("--protocol", default="dynamic", choices=("dynamic", "quasistatic"))
     ap.add_argument("--repeat", type=int, default=3, help="searches per N (fresh caches each); the median wall time is reported")
@@ -43,44 +72,79 @@ def main():
 
     from beadchain.engine import approach
 
-    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.026,0.072"])]
+    if args.pairs_from:
+        cases = regime_pairs(Path(args.pairs_from), Ns)
+    else:
+        pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.026,0.072"])]
+        cases = {(N, t, T): None for N in Ns for t, T in pairs}
+    skip = {tuple(float(v) for v in k.split(",")) for k in args.skip}
+    cases = {k: v for k, v in cases.items() if (float(k[0]), k[1], k[2]) not in skip}
     modes = [("early", True), ("full", False)] if args.compare_early else [("early", True)]
+    csv_path = out / "bench_dstar.csv"
     rows = []
-    for N in Ns:
-        for t, T in pairs:
-            walls = {m: [] for m, _ in modes}
-            last = {}
-            for _ in range(args.repeat):
-                for mode, early in modes:  # alternating: both see the same machine load
-                    with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
-                        os.environ["BEADCHAIN_CACHE"] = cache
-                        approach._memo.clear()
-                        res = find_dstar(Pair(t, T, N), tol=args.tol, workers=args.workers,
-                                         protocol=bc.Protocol(protocol=args.protocol), cache=None, decide_early=early)
-                    walls[mode].append(res.wall_s)
-                    last[mode] = res
-                    print(f"N={N} ({t}, {T}) {mode}: D*={res.dstar:.6f} +- {res.err:.1e} {res.status} "
-                          f"runs={len(res.runs)} wall={res.wall_s:.1f} s", flush=True)
-            for mode, _ in modes:
-                res = last[mode]
-                w = walls[mode]
-                rows.append(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, err=res.err, status=res.status, **{'lambda': res.lam},
-                                 runs=len(res.runs), rounds=res.rounds, wall_s=statistics.median(w),
-                                 wall_min=min(w), wall_max=max(w), goal_s=GOALS.get(N), cores=os.cpu_count(),
-                                 full_over_early=(statistics.median(walls["full"]) / statistics.median(walls["early"])
-                                                  if "full" in walls else None)))
-    with open(out / "bench_dstar.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    if csv_path.exists():  # resume: what is there is kept and not measured again
+        with open(csv_path, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh)]
+        for r in rows:
+            for k in ("dstar", "err", "lambda", "wall_s", "wall_min", "wall_max", "t", "T", "ratio"):
+                r[k] = float(r[k])
+            r["N"], r["runs"] = int(r["N"]), int(r["runs"])
+            r["ref_dstar"] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
+            r["diff_ref"] = float(r["diff_ref"]) if r.get("diff_ref") else None
+            r["goal_s"] = float(r["goal_s"]) if r.get("goal_s") else None
+            r["full_over_early"] = float(r["full_over_early"]) if r.get("full_over_early") else None
+    done = {(r["N"], r["t"], r["T"]) for r in rows}
+    for (N, t, T), ref in cases.items():
+        if (N, t, T) in done:
+            continue
+        walls = {m: [] for m, _ in modes}
+        last = {}
+        for _ in range(args.repeat):
+            for mode, early in modes:  # alternating: both see the same machine load
+                with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
+                    os.environ["BEADCHAIN_CACHE"] = cache
+                    approach._memo.clear()
+                    res = find_dstar(Pair(t, T, N), tol=args.tol, workers=args.workers,
+                                     protocol=bc.Protocol(protocol=args.protocol), cache=None, decide_early=early)
+                walls[mode].append(res.wall_s)
+                last[mode] = res
+                print(f"N={N} ({t}, {T}) {mode}: D*={res.dstar:.6f} +- {res.err:.1e} {res.status} "
+                      f"runs={len(res.runs)} wall={res.wall_s:.1f} s", flush=True)
+        new = []
+        for mode, _ in modes:
+            res = last[mode]
+            w = walls[mode]
+            g = goal(N, t, T)
+            new.append(dict(N=N, t=t, T=T, ratio=round(T / t, 4), mode=mode, dstar=res.dstar, err=res.err,
+                            status=res.status, **{"lambda": res.lam}, runs=len(res.runs), rounds=res.rounds,
+                            wall_s=statistics.median(w), wall_min=min(w), wall_max=max(w), repeats=len(w), goal_s=g,
+                            meets_goal=(int(statistics.median(w) <= g) if g else None), ref_dstar=ref,
+                            diff_ref=(res.dstar - ref if ref is not None else None), cores=os.cpu_count(),
+                            full_over_early=(statistics.median(walls["full"]) / statistics.median(walls["early"])
+                                             if "full" in walls else None)))
+        first = not csv_path.exists()
+        with open(csv_path, "a", newline="") as fh:
+            wr = csv.DictWriter(fh, fieldnames=FIELDS)
+            if first:
+                wr.writeheader()
+            wr.writerows(new)
+        rows.extend(new)
+    rows.sort(key=lambda r: (r["N"], r["T"] / r["t"], r["t"] + r["T"], r["mode"]))
     lines = [f"tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}, {os.cpu_count()} cores, "
-             f"median of {args.repeat} fresh searches", "",
-             "| N | t | T | mode | D* | err (measured) | status | runs | median wall s (min-max) | full / early | goal s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"median of {args.repeat} fresh searches. Goal: N = 2 <= 2 s, N = 4 <= 5 s, N = 62 <= 20 s; "
+             f"<= {RELAXED_GOAL:g} s allowed at T/t <= 1.5 and >= 5. `ref`: the pair's slow converged search "
+             "(regimes.csv), where there is one.", "",
+             "| N | t | T | T/t | mode | D* | err (measured) | status | runs | median wall s (min-max) | "
+             "full / early | goal s | met | ref D* | D* - ref |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = f"{r['full_over_early']:.2f}" if r["full_over_early"] else "-"
-        lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {r['mode']} | {r['dstar']:.6f} | {r['err']:.1e} | {r['status']} | "
-                     f"{r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-{r['wall_max']:.1f}) | {ratio} | {r['goal_s']} |")
+        met = {1: "yes", 0: "no"}.get(int(r["meets_goal"]) if r.get("meets_goal") not in (None, "") else None, "-")
+        ref = f"{r['ref_dstar']:.6f}" if r.get("ref_dstar") is not None else "-"
+        diff = f"{r['diff_ref']:+.1e}" if r.get("diff_ref") is not None else "-"
+        lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['T'] / r['t']:.3g} | {r['mode']} | {r['dstar']:.6f} | "
+                     f"{r['err']:.1e} | {r['status']} | {r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-"
+                     f"{r['wall_max']:.1f}) | {ratio} | {r['goal_s'] if r['goal_s'] else '-'} | {met} | {ref} | {diff} |")
     (out / "bench_dstar.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -92,7 +156,8 @@ def main():
     rows = [r for r in rows if r["mode"] == "early"] if not args.compare_early else rows
     x = range(len(rows))
     ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured (median)")
-    ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal", alpha=0.5)
+    ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal (60 s allowed at T/t <= 1.5, >= 5)",
+           alpha=0.5)
     ax.set_xticks(list(x), [f"N={r['N']} {r['mode']}\n({r['t']}, {r['T']})" for r in rows], fontsize=6, rotation=90)
     ax.set_yscale("log")
     ax.set_ylabel("wall time of one D* search [s]")
