@@ -158,11 +158,13 @@ def main():
     ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured (median)")
     ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal (60 s allowed at T/t <= 1.5, >= 5)",
            alpha=0.5)
-    ax.set_xticks(list(x), [f"N={r['N']} {r['mode']}\n({r['t']}, {r['T']})" for r in rows], fontsize=6, rotation=90)
+    ax.set_xticks(list(x), [f"N={r['N']}{' ' + r['mode'] if args.compare_early else ''}\n({r['t']:g}, {r['T']:g})"
+                            for r in rows], fontsize=6, rotation=90)
     ax.set_yscale("log")
+    ax.set_ylim(bottom=1.0, top=4 * max(max(r["wall_s"] for r in rows), max(r["goal_s"] or 0 for r in rows)))
     ax.set_ylabel("wall time of one D* search [s]")
     ax.set_title(f"beadchain dstar, {args.protocol}, {args.workers} workers")
-    ax.legend()
+    ax.legend(loc="upper left", fontsize=8, ncol=2)
     fig.tight_layout()
     fig.savefig(out / "bench_dstar.png", dpi=120)
 
