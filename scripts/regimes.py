@@ -32,7 +32,8 @@ PAIRS = [
 FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "runs", "wall_s", "clean",
           "final_push", "final_rate_factor", "levels",
           "ref_dstar", "ref_err", "ref_status", "ref_lo", "ref_hi", "ref_runs", "ref_wall_s",
-          "diff", "within_1e-4", "within_err"]
+          "diff", "within_1e-4", "within_err", "ref_push", "ref_rate_factor", "ref_final_push", "ref_final_rate_factor",
+          "superseded_ref_dstar"]
 
 
 def search(t, T, N, protocol, tol, workers, guess=None, spread=None):
@@ -56,6 +57,11 @@ def main():
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--fill-refs", action="store_true",
                     help="only compute the converged reference of rows (of --N / --pair) that have a default but none")
+    ap.add_argument("--beyond-final", action="store_true",
+                    help="with --fill-refs: (re)compute the reference of rows whose default search refined its settings, "
+                         "starting from push / 10 and rate / 4 of the settings the default ended at (the reference is "
+                         "then slower than anything the default used); the old reference D* is kept as "
+                         "superseded_ref_dstar")
     args = ap.parse_args()
 
     import beadchain as bc
@@ -75,9 +81,24 @@ def main():
         for N in Ns:
             for t, T in pairs:
                 row = done.get((N, t, T))
-                if row is None or row.get("dstar") in (None, "") or row.get("ref_dstar") not in (None, ""):
+                if row is None or row.get("dstar") in (None, ""):
                     continue
-                row.update(reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers))
+                if args.beyond_final:
+                    push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
+                    p0 = bc.Protocol()
+                    if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, ""):
+                        continue  # the default did not refine (the standard reference is beyond it), or done
+                    old = row.get("ref_dstar")
+                    res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers,
+                                    start=(push, rate_factor))
+                    if "ref_dstar" not in res:  # failed: the row keeps its reference, the log says why
+                        print(json.dumps(dict(N=N, t=t, T=T, **res)), flush=True)
+                        continue
+                    row.update(res, superseded_ref_dstar=old)
+                elif row.get("ref_dstar") not in (None, ""):
+                    continue
+                else:
+                    row.update(reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers))
                 print(json.dumps(row), flush=True)
                 rewrite(csv_path, done)
     elif not args.report_only:
@@ -107,8 +128,11 @@ def main():
     write_report(csv_path, out / "regimes.md")
 
 
-def reference(t, T, N, dstar, err, workers) -> dict:
+def reference(t, T, N, dstar, err, workers, start=None) -> dict:
     """The slow converged search of a pair, and how the default (dstar, err) compares with it.
+
+    It runs at push / 10 and rate / 4 of the default protocol, or of ``start`` = (push,
+    rate_factor), the settings a default search that refined them ended at.
 
     It starts at the default's D* (``guess``, spread by twice its err): that changes how many runs
     the bracketing takes, not the bracket, whose ends are outcomes of runs at the slow settings
@@ -118,14 +142,17 @@ def reference(t, T, N, dstar, err, workers) -> dict:
     from beadchain.errors import BeadchainError
 
     p0 = bc.Protocol()
-    slow = p0.replace(push=p0.push / 10, rate_factor=p0.rate_factor / 4)
+    push, rate_factor = start or (p0.push, p0.rate_factor)
+    slow = p0.replace(push=push / 10, rate_factor=rate_factor / 4)
     try:
         r = search(t, T, N, slow, 5e-5, workers, guess=dstar, spread=min(0.1, max(2.0 * err / dstar, 5e-4)))
     except BeadchainError as exc:
         return dict(ref_status="error: " + " ".join(str(exc).split())[:200])
+    started = dict(ref_push=slow.push, ref_rate_factor=slow.rate_factor, ref_final_push=r.protocol["push"],
+                   ref_final_rate_factor=r.protocol["rate_factor"])
     diff = dstar - r.dstar
     return dict(ref_dstar=r.dstar, ref_err=r.err, ref_status=r.status, ref_lo=r.lo, ref_hi=r.hi,
-                ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1), diff=diff,
+                ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1), diff=diff, **started,
                 **{"within_1e-4": int(abs(diff) <= 1e-4), "within_err": int(abs(diff) <= err)})
 
 
@@ -147,6 +174,13 @@ def _f(v, fmt):
         return str(v) if v not in (None, "") else "-"
 
 
+def _settings(push, rate_factor) -> str:
+    try:
+        return f"{float(push):.0e}, {float(rate_factor):g}"
+    except (TypeError, ValueError):
+        return "-"
+
+
 def write_report(csv_path: Path, md_path: Path):
     with open(csv_path, newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -155,18 +189,31 @@ def write_report(csv_path: Path, md_path: Path):
              "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
              "caches. Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
              "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
-             "| N | t | T | T/t | t+T | default D* | err | status | runs | wall s | converged D* | its err | "
-             "runs | wall s | diff | ok |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "A reference starts at push / 10 and rate / 4 of the default protocol (3e-05, 0.02), or, where the "
+             "default search refined its settings and the reference was made with `--beyond-final`, of the settings "
+             "the default ended at (column `ref from`): then it is slower than anything the default used.", "",
+             "| N | t | T | T/t | t+T | default D* | err | status | runs | wall s | default ended at | converged D* | "
+             "its err | runs | wall s | ref from | diff | ok |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    superseded = []
     for r in rows:
+        ref_from = "-"
+        if r.get("ref_dstar") not in (None, ""):
+            ref_from = _settings(r.get("ref_push") or 3e-5, r.get("ref_rate_factor") or 0.02)
+        if r.get("superseded_ref_dstar") not in (None, ""):
+            superseded.append(f"N = {r['N']} ({r['t']}, {r['T']}): {_f(r['superseded_ref_dstar'], '.6f')}")
         ok = "-"
         if r.get("diff") not in (None, ""):
             ok = "yes" if r["within_1e-4"] == "1" and r["within_err"] == "1" else "NO"
         lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {_f(r['ratio'], '.3g')} | {_f(r['sum'], '.3g')} | "
                      f"{_f(r.get('dstar'), '.6f')} | {_f(r.get('err'), '.1e')} | {r.get('status') or '-'} | "
-                     f"{r.get('runs') or '-'} | {r.get('wall_s') or '-'} | {_f(r.get('ref_dstar'), '.6f')} | "
+                     f"{r.get('runs') or '-'} | {r.get('wall_s') or '-'} | {_settings(r.get('final_push'), r.get('final_rate_factor'))} | "
+                     f"{_f(r.get('ref_dstar'), '.6f')} | "
                      f"{_f(r.get('ref_err'), '.1e')} | {r.get('ref_runs') or '-'} | {r.get('ref_wall_s') or '-'} | "
-                     f"{_f(r.get('diff'), '+.1e')} | {ok} |")
+                     f"{ref_from} | {_f(r.get('diff'), '+.1e')} | {ok} |")
+    if superseded:
+        lines += ["", "References made again `--beyond-final`; the earlier reference (from 3e-05, 0.02) was: "
+                  + "; ".join(superseded) + "."]
     md_path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
