@@ -59,7 +59,7 @@ def test_checks_catch_push_and_rate_and_the_result_brackets_the_limit():
     # within the tolerance of the mid-point
     assert all(len(lv.checks) == 6 + len(lv.shifted) for lv in v.levels)
     assert set(final.shifted) == set(final.flipped)
-    assert all(not final.big(k) and abs(final.shift(k)) <= 1e-4 for k in final.shifted)
+    assert all(not final.big(k) and abs(final.shift(k)) <= 0.5e-4 for k in final.shifted)
     for k, (lo, hi) in final.shifted.items():  # the probe's bracket holds the check's own switch
         q = {n: qq for n, _, qq in variants(final.protocol, 1e-5)}[k]
         assert lo < switch_of(q) <= hi
@@ -67,6 +67,37 @@ def test_checks_catch_push_and_rate_and_the_result_brackets_the_limit():
     # err: half-width + the largest distance to a checked setting's D* (at least the half-width)
     assert v.err == pytest.approx(0.5 * (final.hi - final.lo) + final.hidden())
     assert v.err >= final.hi - final.lo
+    assert v.err < 1e-4  # a converged D*'s err is below tol: flipped checks are accepted within tol / 2
+
+
+def test_checks_that_each_move_dstar_by_less_than_tol_but_add_up_are_refined():
+    """Push / 10 and rate / 4 each move the switch by about 0.7 tol, in opposite directions, and
+    the rate keeps moving it beyond its first step (as N = 4 (0.02, 0.03) did): accepting each
+    shift below tol left the default 1.07 tol from the converged value there.  Accepted only
+    within tol / 2, the settings are refined until err < tol, and the limit is within err."""
+    def switch(p):  # the limit 0.059913, plus a push effect, minus a rate effect ~ sqrt(rate)
+        return 0.059913 + 7e-5 * p.push / 3e-4 - 1.8e-4 * (p.rate_factor / 0.08) ** 0.5
+
+    def run(jobs):
+        return [dict(outcome="thick" if D < switch(p) else "thin", eps_contact=0.01) for p, D in jobs]
+
+    def search(p, guess, spread, seed):
+        s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
+        s.seed(seed)
+        return s.search(guess, spread, min_step=spread)
+
+    first = Protocol(push=3e-4, rate_factor=0.08)
+    v = converge(search, run, first, 0.0599, 0.03, check_strain=1e-5)
+    limit = 0.059913
+    # one step of each: push / 10 moves -6.3e-5, rate / 4 moves +9e-5, both below tol
+    assert abs(switch(first.replace(push=3e-5)) - switch(first)) < 1e-4
+    assert abs(switch(first.replace(rate_factor=0.02)) - switch(first)) < 1e-4
+    assert abs(switch(first) - limit) > 1e-4  # ... but the first settings' switch is off by more
+    assert v.status == "converged" and len(v.levels) >= 2
+    assert v.err < 1e-4
+    final = v.final.protocol
+    assert abs(v.final.dstar - limit) <= v.err + abs(switch(final) - limit)
+    assert abs(v.final.dstar - limit) <= 1e-4
 
 
 def test_a_switch_that_moves_with_the_push_for_good_is_reported_as_such():

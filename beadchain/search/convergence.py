@@ -23,10 +23,13 @@ If an end changes outcome, the settings are refined and the search continues the
   symmetric branch (a passage that is too fast): rate / 4.  Quasi-statically it is the
   imperfection's own bias: imperfection / 10.
 
-Where an end flips, one probe run at that check's settings, ``tol`` beyond the mid-point on
-the flipped side, tells whether the check moved D* by more than ``tol`` (then the
+Where an end flips, one probe run at that check's settings, ``tol`` / 2 beyond the mid-point
+on the flipped side, tells whether the check moved D* by more than ``tol`` / 2 (then the
 settings are refined) or not (then the check's D* is bracketed between the flipped end and
-the probe).  A D* is ``converged`` when no check moves it by more than the tolerance; its
+the probe).  A D* is ``converged`` when no check moves it by more than ``tol`` / 2, so that
+its error stays below ``tol`` (half-width below tol / 2, plus at most tol / 2: checks that
+each move D* by almost tol can add up, in opposite directions or the same, to more than
+tol between the search's settings and the model's limit); its
 error is measured there: the bracket's half-width plus the largest distance from the
 mid-point to a checked setting's D* (half the width where the ends held, since that D*
 then lies inside the same bracket; the far end of the probe's bracket where one flipped).
@@ -48,6 +51,9 @@ RATE_FACTOR = 4.0
 IMPERFECTION_FACTOR = 10.0
 MAX_LEVELS = 5  # settings tried at most: the first and four refinements
 PUSH_DEPENDENT_AFTER = 2  # push refinements after which a switch that still moves with it is push-dependent
+# a flipped check is accepted if its D* lies within PROBE x tol of the mid-point; the bracket's
+# half-width is below tol / 2, so a converged D*'s err (half-width + that distance) is below tol
+PROBE = 0.5
 
 
 @dataclass(frozen=True)
@@ -133,8 +139,8 @@ class Level:
     hi: float
     checks: List[Check] = field(default_factory=list)
     # for each check with a flipped end: where that check's own D* lies, found by one probe
-    # run `tol` beyond the mid-point on the flipped side: (lo, hi) when the probe brackets it
-    # (a shift of at most tol), or (probe, None) / (None, probe) when it lies beyond the probe
+    # run PROBE x tol beyond the mid-point on the flipped side: (lo, hi) when the probe brackets
+    # it (a shift of at most PROBE x tol), or (probe, None) / (None, probe) when it lies beyond
     shifted: Dict[str, Tuple[Optional[float], Optional[float]]] = field(default_factory=dict)
 
     @property
@@ -146,7 +152,7 @@ class Level:
         return sorted({c.setting for c in self.checks if not c.held})
 
     def big(self, setting: str) -> bool:
-        """Did this check move D* by more than the probe distance (tol)?"""
+        """Did this check move D* by more than the probe distance (PROBE x tol)?"""
         return None in self.shifted[setting]
 
     def shift(self, setting: str) -> float:
@@ -198,7 +204,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
              tol: float = 1e-4, verify: bool = True, max_levels: int = MAX_LEVELS,
              progress: Optional[Callable[[dict], None]] = None) -> Verdict:
     """Search, check both ends, measure the shift of any check that flipped an end, and refine
-    and search again while a shift exceeds ``tol``.
+    and search again while a shift exceeds ``PROBE`` x ``tol``.
 
     ``search(protocol, guess, spread, seed)`` returns a bracket (lo thick, hi thin) at those
     settings, starting from the runs in ``seed`` (distance -> result) when there are any;
@@ -225,8 +231,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         for (name, value, q, D, expected), r in zip(jobs, results):
             lv.checks.append(Check(name, float(value), float(D), expected, r["outcome"], level))
             known.setdefault(name, {})[float(D)] = r
-        # how far did a flipped check move D*?  One probe run, tol beyond the mid-point on the
-        # flipped side, tells whether by more than tol (refine) or not (and bounds the shift)
+        # how far did a flipped check move D*?  One probe run, PROBE x tol beyond the mid-point on
+        # the flipped side, tells whether by more than that (refine) or not (and bounds the shift)
         probes = []
         for name, value, q in checked:
             if name not in lv.flipped:
@@ -236,7 +242,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             if lo_held == hi_held:  # both ends flipped: not one shift of the switch; refine
                 lv.shifted[name] = (None, lv.dstar) if known[name][lo]["outcome"] == "thin" else (lv.dstar, None)
                 continue
-            probes.append((name, value, q, lv.dstar + tol if lo_held else lv.dstar - tol, lo_held))
+            probes.append((name, value, q, lv.dstar + PROBE * tol if lo_held else lv.dstar - PROBE * tol, lo_held))
         if probes:
             if progress is not None:
                 progress(dict(phase="probe of " + ", ".join(pr[0] for pr in probes), level=level, lo=lo, hi=hi))
@@ -277,7 +283,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                        f"{PUSH_FACTOR:g} moved it by more than {last.shift('push'):+.1e}); the model's D* here is the "
                        "push -> 0 limit, which these runs do not reach")
     return Verdict("not-converged", levels, err,
-                   f"NOT CONVERGED after {len(levels)} settings: checks still move D* by more than {tol:g} ("
+                   f"NOT CONVERGED after {len(levels)} settings: checks still move D* by more than {PROBE * tol:g} ("
                    + ", ".join(f"{k} {'beyond ' if last.big(k) else ''}{last.shift(k):+.1e}" for k in last.shifted)
                    + "); D* by settings: "
                    + "; ".join(f"{_describe(lv.protocol)}: {lv.dstar:.6g}" for lv in levels))
