@@ -206,8 +206,9 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
     workers+1 per round until it is narrower than --tol.  Then both ends are run again with
     the push / 10, the rate / 4 (quasi-static: the strain step / 4) and the antisymmetric
     imperfection / 10: MODEL.md's D* is the limit of all three.  Where an end flips, the
-    shift is measured and, if it exceeds --tol, the settings are refined and the search goes
-    on.  The error is built from these checks.  A switch that keeps moving with the push is
+    shift is measured and, if it exceeds --tol / 2, the settings are refined and the search
+    goes on.  The error is built from these checks (below --tol when converged).  A switch
+    that keeps moving with the push is
     reported as push-dependent; cases without a clean thick->thin switch are errors, never
     turned into a number.
     """

@@ -25,7 +25,7 @@ from pathlib import Path
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
 RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
 FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
-          "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early"]
+          "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early", "final_push", "final_rate_factor", "levels"]
 
 
 def goal(N: int, t: float, T: float):
@@ -93,6 +93,10 @@ def main():
             r["diff_ref"] = float(r["diff_ref"]) if r.get("diff_ref") else None
             r["goal_s"] = float(r["goal_s"]) if r.get("goal_s") else None
             r["full_over_early"] = float(r["full_over_early"]) if r.get("full_over_early") else None
+        with open(csv_path, "w", newline="") as fh:  # with FIELDS as header, so new rows append to it
+            wr = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
+            wr.writeheader()
+            wr.writerows(rows)
     done = {(r["N"], r["t"], r["T"]) for r in rows}
     for (N, t, T), ref in cases.items():
         if (N, t, T) in done:
@@ -121,7 +125,9 @@ def main():
                             meets_goal=(int(statistics.median(w) <= g) if g else None), ref_dstar=ref,
                             diff_ref=(res.dstar - ref if ref is not None else None), cores=os.cpu_count(),
                             full_over_early=(statistics.median(walls["full"]) / statistics.median(walls["early"])
-                                             if "full" in walls else None)))
+                                             if "full" in walls else None),
+                            final_push=res.protocol["push"], final_rate_factor=res.protocol["rate_factor"],
+                            levels=len(res.levels)))
         first = not csv_path.exists()
         with open(csv_path, "a", newline="") as fh:
             wr = csv.DictWriter(fh, fieldnames=FIELDS)
