@@ -212,7 +212,7 @@ def write_report(csv_path: Path, md_path: Path):
                      f"{_f(r.get('ref_err'), '.1e')} | {r.get('ref_runs') or '-'} | {r.get('ref_wall_s') or '-'} | "
                      f"{ref_from} | {_f(r.get('diff'), '+.1e')} | {ok} |")
     if superseded:
-        lines += ["", "References made again `--beyond-final`; the earlier reference (from 3e-05, 0.02) was: "
+        lines += ["", "References made again `--beyond-final`; the reference before it was: "
                   + "; ".join(superseded) + "."]
     md_path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
