@@ -89,10 +89,8 @@ def main():
             for k in ("dstar", "err", "lambda", "wall_s", "wall_min", "wall_max", "t", "T", "ratio"):
                 r[k] = float(r[k])
             r["N"], r["runs"] = int(r["N"]), int(r["runs"])
-            r["ref_dstar"] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
-            r["diff_ref"] = float(r["diff_ref"]) if r.get("diff_ref") else None
-            r["goal_s"] = float(r["goal_s"]) if r.get("goal_s") else None
-            r["full_over_early"] = float(r["full_over_early"]) if r.get("full_over_early") else None
+            for k in ("ref_dstar", "diff_ref", "goal_s", "full_over_early"):  # may be empty
+                r[k] = float(r[k]) if r.get(k) else None
         with open(csv_path, "w", newline="") as fh:  # with FIELDS as header, so new rows append to it
             wr = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
             wr.writeheader()

@@ -78,6 +78,7 @@ def main():
     pairs = [tuple(float(v) for v in p.split(",")) for p in args.pair] if args.pair else PAIRS
     Ns = args.N or [2, 4, 62]
     if args.fill_refs:
+        p0 = bc.Protocol()
         for N in Ns:
             for t, T in pairs:
                 row = done.get((N, t, T))
@@ -85,7 +86,6 @@ def main():
                     continue
                 if args.beyond_final:
                     push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
-                    p0 = bc.Protocol()
                     if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, ""):
                         continue  # the default did not refine (the standard reference is beyond it), or done
                     old = row.get("ref_dstar")
@@ -128,6 +128,16 @@ def main():
     write_report(csv_path, out / "regimes.md")
 
 
+def reference_protocol(start=None):
+    """The settings a reference starts from: push / 10 and rate / 4 of the default protocol, or
+    of ``start`` = (push, rate_factor)."""
+    import beadchain as bc
+
+    p0 = bc.Protocol()
+    push, rate_factor = start or (p0.push, p0.rate_factor)
+    return p0.replace(push=push / 10, rate_factor=rate_factor / 4)
+
+
 def reference(t, T, N, dstar, err, workers, start=None) -> dict:
     """The slow converged search of a pair, and how the default (dstar, err) compares with it.
 
@@ -138,12 +148,9 @@ def reference(t, T, N, dstar, err, workers, start=None) -> dict:
     the bracketing takes, not the bracket, whose ends are outcomes of runs at the slow settings
     (an end that lies outside the first points is found by stepping outward, as in any search).
     """
-    import beadchain as bc
     from beadchain.errors import BeadchainError
 
-    p0 = bc.Protocol()
-    push, rate_factor = start or (p0.push, p0.rate_factor)
-    slow = p0.replace(push=push / 10, rate_factor=rate_factor / 4)
+    slow = reference_protocol(start)
     try:
         r = search(t, T, N, slow, 5e-5, workers, guess=dstar, spread=min(0.1, max(2.0 * err / dstar, 5e-4)))
     except BeadchainError as exc:
@@ -185,11 +192,13 @@ def write_report(csv_path: Path, md_path: Path):
     with open(csv_path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     rows.sort(key=lambda r: (int(r["N"]), float(r["ratio"]), float(r["sum"])))
+    standard = reference_protocol()
     lines = ["# Default D* against a slow converged search, by regime", "",
              "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
              "caches. Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
              "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
-             "A reference starts at push / 10 and rate / 4 of the default protocol (3e-05, 0.02), or, where the "
+             f"A reference starts at push / 10 and rate / 4 of the default protocol "
+             f"({_settings(standard.push, standard.rate_factor)}), or, where the "
              "default search refined its settings and the reference was made with `--beyond-final`, of the settings "
              "the default ended at (column `ref from`): then it is slower than anything the default used.", "",
              "| N | t | T | T/t | t+T | default D* | err | status | runs | wall s | default ended at | converged D* | "
@@ -199,7 +208,7 @@ def write_report(csv_path: Path, md_path: Path):
     for r in rows:
         ref_from = "-"
         if r.get("ref_dstar") not in (None, ""):
-            ref_from = _settings(r.get("ref_push") or 3e-5, r.get("ref_rate_factor") or 0.02)
+            ref_from = _settings(r.get("ref_push") or standard.push, r.get("ref_rate_factor") or standard.rate_factor)
         if r.get("superseded_ref_dstar") not in (None, ""):
             superseded.append(f"N = {r['N']} ({r['t']}, {r['T']}): {_f(r['superseded_ref_dstar'], '.6f')}")
         ok = "-"

@@ -26,12 +26,14 @@ def switch_of(p: Protocol, push_slope=2.0, rate_slope=0.01, delay=3e-3, seed_slo
     return d
 
 
-def harness(**kw):
+def harness(switch=None, **kw):
+    """search and run on a stand-in switch: ``switch(protocol)``, or switch_of with ``kw``."""
     calls = []
+    switch = switch or (lambda p: switch_of(p, **kw))
 
     def run(jobs):
         calls.append(len(jobs))
-        return [dict(outcome="thick" if D < switch_of(p, **kw) else "thin", eps_contact=0.01) for p, D in jobs]
+        return [dict(outcome="thick" if D < switch(p) else "thin", eps_contact=0.01) for p, D in jobs]
 
     def search(p, guess, spread, seed):
         s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
@@ -78,14 +80,7 @@ def test_checks_that_each_move_dstar_by_less_than_tol_but_add_up_are_refined():
     def switch(p):  # the limit 0.059913, plus a push effect, minus a rate effect ~ sqrt(rate)
         return 0.059913 + 7e-5 * p.push / 3e-4 - 1.8e-4 * (p.rate_factor / 0.08) ** 0.5
 
-    def run(jobs):
-        return [dict(outcome="thick" if D < switch(p) else "thin", eps_contact=0.01) for p, D in jobs]
-
-    def search(p, guess, spread, seed):
-        s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
-        s.seed(seed)
-        return s.search(guess, spread, min_step=spread)
-
+    search, run, _ = harness(switch)
     first = Protocol(push=3e-4, rate_factor=0.08)
     v = converge(search, run, first, 0.0599, 0.03, check_strain=1e-5)
     limit = 0.059913
