@@ -98,14 +98,20 @@ def test_table_lookup_stays_inside_at_180_degrees():
 @pytest.mark.parametrize("N", [4, 62])
 def test_imperfection_force_is_odd_in_y_and_of_the_stated_size(N):
     """Straight unstrained beams far apart feel no force but the imperfection's:
-    f_x = imperfection * F_1(tau) * 2 y on every free node (F_1: the uniform force per node that
-    bends the beam by tau), zero on the clamp pairs, nothing along y."""
+    f_x = imperfection * F_1(tau) * 2 y0 on every free node (F_1: the uniform force per node that
+    bends the beam by tau; y0 the node's place along the unstrained beam), zero on the clamp pairs,
+    nothing along y.  The force is fixed per node: both beams moved rigidly along y by 0.1 (no
+    bond or bending force) feel the same forces, still odd in y0."""
     from beadchain.model import theory
 
     imp = 3e-4
     s = bc.Scene(0.02, 0.05, N, 0.5, protocol=bc.Protocol(imperfection=imp))
     r_thin, r_thick = chain_positions(N, -0.25), chain_positions(N, 0.25)
     f_thin, f_thick, n = lammps_forces(s, r_thin, r_thick, imperfection=True)
+    moved = [r + np.array([0.0, 0.1]) for r in (r_thin, r_thick)]
+    g_thin, g_thick, _ = lammps_forces(s, *moved, imperfection=True)
+    np.testing.assert_allclose(g_thin, f_thin, rtol=1e-9, atol=1e-4 * abs(f_thin).max())  # bond round-off: 1e-17
+    np.testing.assert_allclose(g_thick, f_thick, rtol=1e-9, atol=1e-4 * abs(f_thick).max())
     assert n == 0
     for f, r, tau in ((f_thin, r_thin, s.t), (f_thick, r_thick, s.T)):
         expect = imp * theory.push_per_node(tau, N, tau) * 2.0 * r[:, 1]
@@ -113,3 +119,14 @@ def test_imperfection_force_is_odd_in_y_and_of_the_stated_size(N):
         np.testing.assert_allclose(f[:, 0], expect, rtol=1e-6, atol=1e-4 * abs(expect).max())
         np.testing.assert_allclose(f[:, 1], 0.0, atol=1e-4 * abs(expect).max())  # bond round-off: 1e-16
         np.testing.assert_allclose(f[2:-2, 0], -f[2:-2, 0][::-1], rtol=1e-6, atol=1e-4 * abs(expect).max())  # odd in y
+
+
+def test_n2_input_has_no_imperfection_fix():
+    """At N = 2 the one free node sits at y0 = 0, where the imperfection's force c (2 y0) is zero:
+    the input leaves the fix out (it would cost time and add nothing); N = 4 carries it."""
+    from beadchain.engine.inputs import render
+
+    files = {"input": "in", "data": "d", "table": "tb", "series": "s"}
+    assert "efield" not in render(bc.Scene(0.026, 0.072, 2, 0.12), files)["input"]
+    assert "efield" in render(bc.Scene(0.026, 0.072, 4, 0.12), files)["input"]
+    assert "efield" not in render(bc.Scene(0.026, 0.072, 4, 0.12, protocol=bc.Protocol(imperfection=0.0)), files)["input"]

@@ -191,7 +191,7 @@ def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray, imperfe
         lmp = new_instance()
         try:
             lmp.file(str(paths["input"]))
-            imp = ("imperfect_thin", "imperfect_thick") if num.imp_thin and not imperfection else ()
+            imp = ("imperfect",) if num.imp_thin and scene.N > 2 and not imperfection else ()
             for fix in ("push_thin", "push_thick") + imp:
                 lmp.command(f"unfix {fix}")
             ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)

@@ -73,7 +73,8 @@ class Protocol:
     force_tol quasi-static only: a minimisation stops when the force 2-norm over the free
               nodes is below force_tol times the push force on one thin node.
     imperfection  an antisymmetric (odd in y) lateral force on every free node, present for the
-              whole run: f_x = imperfection * F_1 * 2 y, with F_1 the uniform force per node
+              whole run: f_x = imperfection * F_1 * 2 y0 (y0 = -1/2 + j/N, the node's place along the
+              unstrained beam), with F_1 the uniform force per node
               that alone bends the unstrained beam by its own thickness.  The model is
               mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
               imperfection would, so that no run rides a symmetric branch past the point

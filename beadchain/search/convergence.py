@@ -226,7 +226,12 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                 for D, expected in ((lo, "thick"), (hi, "thin"))]
         if progress is not None:
             progress(dict(phase="check", level=level, lo=lo, hi=hi, runs=len(jobs)))
-        results = run([(q, D) for _, _, q, D, _ in jobs])
+        # the rate checks run in full at the slower rate, the longest runs: they go to the workers
+        # first, so the shorter checks fill in beside them (the order changes no result)
+        order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] != "rate", jobs[i][4] != "thin"))
+        results = [None] * len(jobs)
+        for i, r in zip(order, run([(jobs[i][2], jobs[i][3]) for i in order])):
+            results[i] = r
         known: Dict[str, Dict[float, dict]] = {}
         for (name, value, q, D, expected), r in zip(jobs, results):
             lv.checks.append(Check(name, float(value), float(D), expected, r["outcome"], level))
