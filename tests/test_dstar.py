@@ -56,6 +56,29 @@ def test_narrow_start_steps_out_by_its_spread(dstar):
         assert len(s.runs) <= 2 * len(wide.runs)
 
 
+def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
+    """The first guess comes from this model's lambda by T/t (data/lambda_measured.json): at
+    every pair of the regime table it is within its spread of the converged reference; between
+    rows the spread widens with the change of lambda across the interval (N = 62, T/t 1.5 to 2,
+    a step of 3.4%); outside the table it falls back to lambda_N with a 3% spread."""
+    import csv
+    from pathlib import Path
+
+    from beadchain.search.bisect import SPREAD_MIN, first_guess
+
+    rows = list(csv.DictReader((Path(__file__).parents[1] / "data" / "results" / "regimes.csv").open()))
+    for r in rows:
+        if not r["ref_dstar"]:
+            continue
+        t, T, N = float(r["t"]), float(r["T"]), int(r["N"])
+        g, spread = first_guess(t, T, N)
+        assert spread == SPREAD_MIN  # a row of the table
+        assert abs(g / float(r["ref_dstar"]) - 1.0) < spread, (N, t, T)
+    g, spread = first_guess(0.02, 0.035, 62)  # T/t = 1.75, between the rows 1.5 and 2
+    assert 0.01 < spread <= 0.03 and 1.4731 * 0.055 < g < 1.5239 * 0.055
+    assert first_guess(0.005, 0.2, 4)[1] == 0.03  # T/t = 40: beyond the table
+
+
 def test_bad_spread_is_refused():
     with pytest.raises(bc.ParameterError, match="spread"):
         find_dstar(Pair(0.026, 0.072, 2), spread=0.7)

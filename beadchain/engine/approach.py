@@ -63,8 +63,12 @@ class Approach:
         return SavedState(float(self.eps[k]), self.rel[k], self.vel[k])
 
 
-STOP_FACTOR = 1.8  # default reach of an approach run: beams this many (t + T) apart would touch
-EXTEND = 1.25  # a run at a D beyond an incomplete path's reach extends it to EXTEND x D
+STOP_FACTOR = 1.8  # reach of an approach run asked for no D: beams this many (t + T) apart would touch
+# an approach run for a distance D goes on until beams EXTEND x D apart would touch: the D a
+# search asks later mostly lie within that (its first guess is within 0.3-3% of D*), and a
+# path run further than that costs steps no run uses (N = 2 (0.015, 0.045): to 1.8 (t + T) the
+# path ran to eps = 0.0043, while D* = 0.0724 needs 0.0023); one that falls short is run again
+EXTEND = 1.05
 
 
 def key(scene: Scene) -> str:
@@ -119,8 +123,9 @@ def _reaches(ap: Approach, need: Optional[float]) -> bool:
 
 
 def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = None) -> Approach:
-    """The approach path of ``scene``'s beams, from memory, the disk cache or a run; one that
-    stopped short of distance ``need`` is run again further (to EXTEND x need)."""
+    """The approach path of ``scene``'s beams, from memory, the disk cache or a run.  A run goes
+    until beams EXTEND x ``need`` apart would touch (STOP_FACTOR x (t + T) without ``need``);
+    a saved path that stopped short of ``need`` is run again that far."""
     k = key(scene)
     if k in _memo and _reaches(_memo[k], need):
         return _memo[k]
@@ -135,9 +140,7 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
                 return ap
         except Exception:  # unreadable (cut, junk, another format): computed again and replaced below
             pass
-    reach = STOP_FACTOR * (scene.t + scene.T)
-    if need is not None:
-        reach = max(reach, EXTEND * need)
+    reach = STOP_FACTOR * (scene.t + scene.T) if need is None else EXTEND * need
     ap = compute_approach(scene, reach)
     _memo[k] = ap
     if use_disk:

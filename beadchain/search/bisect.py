@@ -32,13 +32,41 @@ def _measured_lambdas() -> dict:
     return {int(k): float(v) for k, v in table.items()}
 
 
+SPREAD_MIN = 0.003  # relative; 5x the largest leave-one-out error of the N = 2 table, 2x N = 4's inside it
+
+
+def _by_ratio(N: int, ratio: float):
+    """lambda at T/t = ``ratio`` from the N's row of the by-ratio table, interpolated in log(T/t),
+    and the spread to start with: up to half the change of lambda across the table's interval,
+    in the middle of it, falling to SPREAD_MIN on the rows themselves (at most 0.03); None
+    outside the table."""
+    rows = data_json("lambda_measured.json", default={}).get("by_ratio", {}).get(str(N))
+    if not rows or len(rows) < 2:
+        return None
+    x = [math.log(r) for r, _ in rows]
+    y = [lam for _, lam in rows]
+    lx = math.log(ratio)
+    if not x[0] <= lx <= x[-1]:
+        return None
+    i = min(int(np.searchsorted(x, lx, side="right")) - 1, len(x) - 2)
+    jump = abs(y[i + 1] - y[i]) / min(y[i], y[i + 1])
+    u = (lx - x[i]) / (x[i + 1] - x[i])  # 0 and 1 on the table's rows, where the guess is measured
+    return float(np.interp(lx, x, y)), min(0.03, max(SPREAD_MIN, 2.0 * jump * u * (1.0 - u)))
+
+
 def first_guess(t: float, T: float, N: int):
     """A starting D near the expected D*, and how far off it may be (relative).
 
-    From this model's own measured lambda_N (data/lambda_measured.json), interpolated in
-    log N between measured N, or else the Bellini-truss form with this chain's xi_N.  The
-    guess only sets where the search starts, never its result.
+    From this model's own measured lambda = D*/(t+T) (data/lambda_measured.json): by T/t for
+    an N with a by-ratio table and T/t inside it (scripts/lambda_guess_table.py), else lambda_N
+    interpolated in log N between measured N, or else the Bellini-truss form with this chain's
+    xi_N.  The guess only sets where the search starts (and so how many runs it needs), never
+    its result: the search brackets outward from there until the outcomes switch.
     """
+    hit = _by_ratio(N, T / t)
+    if hit is not None:
+        lam, spread = hit
+        return max(lam * (t + T), 0.5 * (t + T) * 1.05), spread
     table = _measured_lambdas()
     if table:
         Ns = sorted(table)
