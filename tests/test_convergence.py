@@ -132,3 +132,9 @@ def test_variants_and_refinement_rules():
     assert dict((n, v) for n, v, _ in variants(qs, 1e-5))["rate"] == pytest.approx(2.5e-6)
     assert refine(qs, ["imperfection"], 1e-5).imperfection == pytest.approx(1e-5)
     assert refine(Protocol(rate=1e-4), ["rate"], 1e-5).rate == pytest.approx(2.5e-5)
+    # a rate refinement keeps the shared approach; a smaller push then slows it to the rate after contact
+    slow = refine(p, ["rate"], 1e-5)
+    assert slow.rate_factor == pytest.approx(0.02) and slow.approach_rate_factor == pytest.approx(0.08)
+    push = dict((n, q) for n, _, q in variants(slow, 1e-5))["push"]
+    assert push.push == pytest.approx(3e-5) and push.approach_rate_factor is None and push.rate_factor == pytest.approx(0.02)
+    assert refine(slow, ["push", "rate"], 1e-5).approach_rate_factor == pytest.approx(0.02)

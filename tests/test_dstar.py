@@ -148,6 +148,19 @@ def test_a_symmetric_run_riding_past_the_antisymmetric_instability_is_caught(tmp
     assert any(c["setting"] == "imperfection" and c["outcome"] != c["expected"] for c in res.checks)
 
 
+def test_near_equal_n4_push_refinement_with_a_slow_approach_converges(tmp_path):
+    """N = 4 (0.0125, 0.0175), T/t = 1.4: the search refines the rate, then the push.  With the
+    approach kept at the first rate (0.08), pushes of 3e-7 and 3e-8 delayed the thick beam's
+    buckling past contact, D* drifted upward and at 3e-8 the outcomes stopped switching once with
+    D (the search ended in an error).  A smaller push now slows the approach to the rate after
+    contact; slow searches at push 3e-5 to 3e-8 with the approach at 0.02 or 0.005 all give
+    D* = 0.035707 (bracket 1.3e-5, measured), and the default search must end there."""
+    res = find_dstar(Pair(0.0125, 0.0175, 4), tol=1e-4, workers=2, cache=tmp_path / "r.jsonl")
+    assert res.status == "converged" and res.err < 1e-4
+    assert abs(res.dstar - 0.035707) <= res.err + 7e-6
+    assert len(res.levels) > 1 and any(lv["protocol"]["push"] < 3e-4 for lv in res.levels)
+
+
 def test_a_push_too_large_is_caught_and_refined_n2(tmp_path):
     """N = 2 at (0.026, 0.072): a push of 0.1 (the largest allowed) bends the beams so far
     before contact that D* comes out 0.1237 instead of 0.1183 (measured: pushes 0.06 down to
