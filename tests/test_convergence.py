@@ -138,3 +138,8 @@ def test_variants_and_refinement_rules():
     push = dict((n, q) for n, _, q in variants(slow, 1e-5))["push"]
     assert push.push == pytest.approx(3e-5) and push.approach_rate_factor is None and push.rate_factor == pytest.approx(0.02)
     assert refine(slow, ["push", "rate"], 1e-5).approach_rate_factor == pytest.approx(0.02)
+    # the approach slows / 4 per push step, not below the rate after contact
+    slower = Protocol(push=3e-4, rate_factor=0.00125, approach_rate_factor=0.08)
+    push = dict((n, q) for n, _, q in variants(slower, 1e-5))["push"]
+    assert push.approach_rate_factor == pytest.approx(0.02) and push.rate_factor == pytest.approx(0.00125)
+    assert dict((n, q) for n, _, q in variants(Protocol(), 1e-5))["push"].approach_rate_factor is None

@@ -7,7 +7,8 @@ where it loses stability measures its own delay).  A search at finite settings g
 bracket [lo thick, hi thin]; it brackets that limit only if both ends keep their outcomes
 when each setting is moved toward it.  The checks, at both ends:
 
-- ``push``: the push / 10, with the approach before contact as slow as the rate after it;
+- ``push``: the push / 10, with the approach before contact / 4 where it ran faster than
+  the rate after contact (never below that rate);
 - ``rate``: the strain rate after contact / 4 (the approach before contact, shared by every
   D, is kept; quasi-static protocol: the strain step / 4), run in full (no early decision,
   so the check also sees an early decision that the full run would not make);
@@ -88,15 +89,20 @@ def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
     step / RATE_FACTOR; the imperfection / IMPERFECTION_FACTOR, or the default one for a
     symmetric run.  ``check_strain`` is the strain step ``p`` resolves to (scene-dependent).
 
-    A smaller push also slows the approach to the rate after contact (where a rate check had
-    kept it faster): the push is what makes the thick beam leave its straight state, and with a
-    tiny push a fast approach delays that buckling past contact.  Measured at N = 4
+    A smaller push also slows the approach / RATE_FACTOR, down to the rate after contact (where
+    a rate refinement had kept it faster): the push is what makes the thick beam leave its
+    straight state, and with a tiny push a fast approach delays that buckling past contact.
+    (Slowing it all the way to the rate after contact cost up to 2.8x at N = 62, where the rate
+    had been refined to 0.00125, for checks whose push never needed it.)  Measured at N = 4
     (0.0125, 0.0175), rate_factor 0.005: with the approach at 0.08, D* went 0.035707 (push
     3e-5), 0.035720 (3e-7), and at 3e-8 the outcomes no longer switched once with D; with the
     approach at 0.02 or 0.005 it is 0.035707 at every push from 3e-5 to 3e-8 (contact strain
     0.00097 at approach 0.08 against 0.00068 at 0.005, push 3e-5)."""
     if setting == "push":
-        return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None)
+        if p.approach_rate_factor is None or p.rate is not None:  # the approach runs at the rate after contact
+            return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None)
+        slower = p.approach_rate_factor / RATE_FACTOR
+        return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None if slower <= p.rate_factor else slower)
     if setting == "rate":
         if p.protocol == "quasistatic":
             return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR, decide_early=False)
