@@ -200,6 +200,12 @@ def after_contact(scene: Scene, num: Numerics, series: str) -> list:
     ]
 
 
+def has_imperfection(scene: Scene, num: Numerics) -> bool:
+    """Does the input carry the imperfection's fix?  Its force c (2 y0) is zero on every free
+    node at N = 2 (one free node, at y0 = 0), and for imperfection 0."""
+    return bool(num.imp_thin) and scene.N > 2
+
+
 def box(scene: Scene) -> dict:
     margin = 0.6
     return dict(xlo=-0.5 * scene.D - margin, xhi=0.5 * scene.D + margin, ylo=-0.5 - margin, yhi=0.5 + margin)
@@ -238,8 +244,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
             kn=S * 4.0 / 3.0 * scene.Ec,
         ),
         push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
-        # the imperfection's force c (2 y0) is zero on every free node at N = 2 (one free node, y0 = 0)
-        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=bool(num.imp_thin) and scene.N > 2,
+        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=has_imperfection(scene, num),
                  j0_thin=2, j0_thick=scene.N + 5),  # atom IDs of node j = 0 (j = ID - j0)
         o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
         ke_max=num.ke_max,
