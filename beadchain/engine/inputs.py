@@ -139,6 +139,7 @@ def build_topology(scene: Scene, numerics: Numerics | None = None, start=None) -
             angles.append((mol + 2, first + k - 1, first + k, first + k + 1))  # table part
         name = "thin" if mol == 1 else "thick"
         ids[f"{name}_free"] = f"{first + 2}:{first + N}"  # j = 1..N-1
+        ids[f"{name}_j0"] = first + 1  # the atom ID of node j = 0 (j = ID - this)
         ids[f"{name}_lo"] = (first, first + 1)  # j = -1, 0
         ids[f"{name}_hi"] = (first + N + 1, first + N + 2)  # j = N, N+1
     ids["lo"] = " ".join(str(i) for i in ids.pop("thin_lo") + ids.pop("thick_lo"))
@@ -244,8 +245,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
             kn=S * 4.0 / 3.0 * scene.Ec,
         ),
         push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
-        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=has_imperfection(scene, num),
-                 j0_thin=2, j0_thick=scene.N + 5),  # atom IDs of node j = 0 (j = ID - j0)
+        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=has_imperfection(scene, num)),
         o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
         ke_max=num.ke_max,
         skin=0.5 * scene.t,
