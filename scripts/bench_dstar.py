@@ -5,7 +5,7 @@
     python scripts/bench_dstar.py --pairs-from data/results/regimes.csv --N 2   # the regime set
 
 Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
-table.  Every search runs with the default protocol (verified, as always) and fresh
+table; bench_dstar.jsonl holds each case's final bracket and settings (for scripts/dt_check.py).  Every search runs with the default protocol (verified, as always) and fresh
 caches, --repeat times, one after the other in one process, and the median wall time is
 reported, with the machine's core count.  A (N, t, T) is written to bench_dstar.csv as soon
 as its repeats are done, and one already there is not measured again: an interrupted
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
 from pathlib import Path
 
@@ -126,6 +127,11 @@ def main():
                                              if "full" in walls else None),
                             final_push=res.protocol["push"], final_rate_factor=res.protocol["rate_factor"],
                             levels=len(res.levels)))
+        with open(out / "bench_dstar.jsonl", "a") as fh:  # the final bracket and settings (scripts/dt_check.py)
+            for mode, _ in modes:
+                res = last[mode]
+                fh.write(json.dumps(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
+                                         status=res.status, protocol=res.protocol)) + "\n")
         first = not csv_path.exists()
         with open(csv_path, "a", newline="") as fh:
             wr = csv.DictWriter(fh, fieldnames=FIELDS)

@@ -67,3 +67,20 @@ def test_no_cache_writes_no_approach_file(tmp_path, monkeypatch):
         approach.get_approach(bc.Scene(0.026, 0.072, 2, 0.10))
     assert not list(tmp_path.glob("approach-*"))
     approach._memo.clear()
+
+
+def test_the_imperfection_shares_keys_only_where_the_input_does_not_depend_on_it(tmp_path):
+    # N = 2: the imperfection's force c (2 y0) is zero on the one free node (y0 = 0), so the
+    # inputs of any two imperfections are the same and so are their keys; N = 4: they differ
+    from beadchain.engine.inputs import write_inputs
+
+    for N, same in ((2, True), (4, False)):
+        a = bc.Scene(0.026, 0.072, N, 0.12)
+        b = a.with_protocol(imperfection=1e-5)
+        texts = []
+        for name, s in (("a", a), ("b", b)):
+            paths = write_inputs(s, tmp_path / f"{N}{name}", standalone=True)
+            texts.append(paths["input"].read_text().replace(str(tmp_path / f"{N}{name}"), ""))
+        assert (texts[0] == texts[1]) is same
+        assert (RunCache.key(a) == RunCache.key(b)) is same
+        assert (approach.key(a) == approach.key(b)) is same

@@ -195,6 +195,7 @@ def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path
         results[name] = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, workers=2, cache=tmp_path / name / "runs.jsonl")
     a, b = results["shared"], results["each"]
     assert (a.lo, a.hi, a.status) == (b.lo, b.hi, b.status) and a.status == "converged"
-    # the default settings and the push / 10 and imperfection / 10 checks: one path each, once
-    assert len(prepared) == len(set(prepared)) >= 3
+    # the default settings and the push / 10 check: one path each, once (at N = 2 the
+    # imperfection / 10 check is the same run as the default one: Scene.equivalent)
+    assert len(prepared) == len(set(prepared)) >= 2
     assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(set(prepared))

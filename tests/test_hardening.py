@@ -96,14 +96,14 @@ def test_rounds_count_even_without_new_points():
 # ---------------------------------------------------------------- 3. budgets are errors
 def test_step_budget_is_an_error_naming_its_flag(tmp_path, monkeypatch):
     monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
-    r = cli("run", *N2, "--D", "0.10", "--max-steps", "100000")
+    r = cli("run", *N2, "--D", "0.10", "--max-steps", "30000")
     assert_one_line_error(r, "--max-steps")
 
 
 def test_step_budget_does_not_mark_the_approach_complete(tmp_path, monkeypatch):
     from beadchain.engine.approach import compute_approach
 
-    s = bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(max_steps=100000))
+    s = bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(max_steps=30000))
     assert not compute_approach(s).complete
 
 

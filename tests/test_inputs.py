@@ -74,11 +74,14 @@ def test_rate_after_contact_switches_once_and_keeps_the_strain_continuous():
     d = np.diff(res.series[:, 0])
     is_before = np.isclose(d, before, rtol=1e-6, atol=0)
     is_after = np.isclose(d, after, rtol=1e-6, atol=0)
-    # no jump: every sample step is one check at one of the rates, but for the one across the
-    # switch (LAMMPS samples on multiples of the new interval, so it is shorter, never longer)
+    # no jump: every sample step is one check at one of the rates, but for the two around
+    # contact: contact is found at any step and sampled there (shorter than a check), and LAMMPS
+    # samples on multiples of the new interval after it (shorter than a check at the new rate)
     k = int(np.argmin(is_before))
-    assert is_before[:k].all() and 0 < d[k] <= after * (1 + 1e-6) and is_after[k + 1:].all() and 0 < k < len(d) - 1
-    assert res.series[k, 0] == pytest.approx(res.eps_contact, abs=1e-12)  # the switch is at contact
+    assert is_before[:k].all() and 0 < d[k] <= before * (1 + 1e-6) and 0 < d[k + 1] <= after * (1 + 1e-6)
+    assert is_after[k + 2:].all() and 0 < k < len(d) - 2
+    assert res.series[k + 1, 0] == pytest.approx(res.eps_contact, abs=1e-12)  # the switch is at contact
+    assert res.series[k + 1, 3] == 1 and res.series[k, 3] == 0
     assert "move linear 0.0" in render(s, {"input": "in", "data": "d", "table": "tb", "series": "s"}, standalone=True)["input"].split("unfix           touch")[1]
     assert res.outcome == "thin"
 

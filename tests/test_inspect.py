@@ -132,7 +132,10 @@ def test_a_dump_ends_on_the_state_the_run_was_decided_on(tmp_path):
     traj = Trajectory(path)
     d = traj.derive()
     assert res.outcome == d["outcome"] == "thick"
-    assert d["frame_decided"] == len(traj.eps) - 1
+    # the last frame is the state the run halted on (its last sample), and that state is decided;
+    # a frame between two checks may show the decision first (frames are finer than the checks)
+    assert traj.eps[-1] == pytest.approx(res.series[-1, 0], rel=1e-12)
+    assert int(traj.series()[-1, 4]) in (1, 2) and d["frame_decided"] <= len(traj.eps) - 1
     assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-3)
     shape = traj.snap_shape()
     assert shape["thick"]["shape"] == "asymmetric" and shape["thin"]["shape"] == "symmetric"

@@ -73,8 +73,9 @@ EXTEND = 1.05
 
 def key(scene: Scene) -> str:
     """What the approach depends on: the scene but D, and of the rates only the one before
-    contact (runs that differ only in the rate after contact share their approach)."""
-    d = scene.to_dict()
+    contact (runs that differ only in the rate after contact share their approach), with the
+    settings that cannot change the run set to one value (:meth:`Scene.equivalent`)."""
+    d = scene.equivalent().to_dict()
     d.pop("D")
     proto = d["protocol"]
     for name in ("rate", "rate_factor", "approach_rate_factor", "decide_early"):  # all after contact

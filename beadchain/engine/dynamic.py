@@ -87,7 +87,8 @@ class DynamicDriver(Driver):
         return self._observe()
 
     def touched(self, obs: Observation) -> Observation:
-        cmds = ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(self.scene, self.num, str(self.paths["series"]))
+        dump = None if self.dump_every is None else {"path": str(self.dump_path), "every": self.dump_every}
+        cmds = ["unfix push_thin", "unfix push_thick", "unfix touch"] + after_contact(self.scene, self.num, str(self.paths["series"]), dump)
         cmds.append(f"fix snap all halt {self.num.check_every_after} v_state > 0 error continue message no")
         for cmd in cmds:
             self.lmp.command(cmd)

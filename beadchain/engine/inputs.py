@@ -176,15 +176,30 @@ def energy_scale(scene: Scene) -> float:
 QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
 
 
-def after_contact(scene: Scene, num: Numerics, series: str) -> list:
+def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = None) -> list:
     """LAMMPS commands run at first contact, besides removing the push.  With ``decide_early``
     the thick beam's deflection at contact is kept (the early decision measures from it).  In
-    dynamics, where the rate after contact differs from the approach rate, the clamp pairs are
-    re-driven at the new rate and the strain variable continues from the contact strain; the
-    samples are taken at the new check interval.  The same list serves the Python drivers and
-    the standalone input."""
+    dynamics, first contact is found at any step (a touch of stiff beads can bounce apart
+    between two checks), so where it falls between two samples the contact state is sampled
+    too (and, with a ``dump`` {path, every}, written as a frame): the series and the trajectory
+    hold the state the push was removed in.  Where the rate after contact differs from the
+    approach rate, the clamp pairs are re-driven at the new rate and the strain variable
+    continues from the contact strain; the samples are taken at the new check interval.  The
+    same list serves the Python drivers and the standalone input."""
     first = ["variable        dthick_c equal ${dthick}"] if scene.protocol.decide_early else []
-    if num.protocol != "dynamic" or num.rate == num.approach_rate:
+    if num.protocol != "dynamic":
+        return first
+    sample = '"${eps} ${dthin} ${dthick} ${contact} ${state}"'
+    first += [f"variable        off_check equal (step%{num.check_every})!=0",
+              f'if "${{off_check}}" then """print {sample} append {lammps_quote(series)} screen no"""']
+    if dump is not None:
+        path = lammps_quote(dump["path"])
+        first += [f"variable        off_frame equal (step%{dump['every']})!=0",
+                  'if "${off_frame}" then "undump traj" '
+                  f'"""write_dump all custom {path} id mol type x y z diameter modify format float %.17g sort id append yes""" '
+                  f'"""dump traj all custom {dump["every"]} {path} id mol type x y z diameter""" '
+                  '"dump_modify traj format float %.17g sort id append yes"']
+    if num.rate == num.approach_rate:
         return first
     r = num.rate
     return first + [
@@ -252,7 +267,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         table_points=TABLE_POINTS,
         check_every=num.check_every,
         check_after=num.check_every_after,
-        after_contact=after_contact(scene, num, files["series"]),
+        after_contact=after_contact(scene, num, files["series"], dump),
         qs=dict(coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,

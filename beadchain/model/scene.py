@@ -91,7 +91,7 @@ class Protocol:
     approach_rate_factor: Optional[float] = None
     gamma: Optional[float] = None
     damping_ratio: float = 0.5
-    dt_factor: float = 0.25
+    dt_factor: float = 0.5
     eps_max: Optional[float] = None
     push: float = DEFAULT_PUSH
     check_strain: Optional[float] = None
@@ -206,6 +206,15 @@ class Scene:
     def to_dict(self) -> dict:
         d = asdict(self)
         return d
+
+    def equivalent(self) -> "Scene":
+        """This scene with the settings that cannot change its run set to one value, for the keys
+        of saved runs and approach paths: at N = 2 the imperfection (its force c (2 y0) is zero
+        on the one free node of each beam, at y0 = 0, and the input is the same for every value),
+        so a check of the imperfection at N = 2 is the run itself, not a run of its own."""
+        if self.N == 2 and self.protocol.imperfection != 0.0:
+            return self.with_protocol(imperfection=0.0)
+        return self
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scene":

@@ -137,7 +137,11 @@ class Evaluator:
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
         out: List[Optional[dict]] = [self.store.get(s) for s in scenes]
-        todo = [i for i, r in enumerate(out) if r is None]
+        first: dict = {}  # one run per distinct key: equivalent scenes (Scene.equivalent) share it
+        for i, r in enumerate(out):
+            if r is None:
+                first.setdefault(self.store.key(scenes[i]), i)
+        todo = list(first.values())
         self._prepare([scenes[i] for i in todo])
         dicts = [scenes[i].to_dict() for i in todo]
         results = list(self.pool.map(_run_one, dicts)) if self.pool else [_run_one(d) for d in dicts]
@@ -151,6 +155,7 @@ class Evaluator:
                 self.store.put(retry, r)
             self.store.put(scenes[i], r)
             out[i] = r
+        out = [r if r is not None else self.store.get(s) for s, r in zip(scenes, out)]
         for s, r in zip(scenes, out):
             self.runs[(s.protocol, s.D)] = r
         return out

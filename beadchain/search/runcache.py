@@ -57,7 +57,7 @@ class RunCache:
     @staticmethod
     def key(scene: Scene) -> str:
         # templates, code and LAMMPS version are part of the key: a run made by others is not reused
-        return json.dumps(dict(scene.to_dict(), code=code_fingerprint()), sort_keys=True)
+        return json.dumps(dict(scene.equivalent().to_dict(), code=code_fingerprint()), sort_keys=True)
 
     def get(self, scene: Scene) -> Optional[dict]:
         return self.data.get(self.key(scene))
