@@ -244,8 +244,12 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
     click.echo(f"error     {res.err_note}")
     for lv in res.levels:
         p = lv["protocol"]
-        click.echo(f"settings  push {p['push']:.1e}, rate_factor {p['rate_factor']:g}, imperfection {p['imperfection']:.1e}"
-                   f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: [{lv['lo']:.6g}, {lv['hi']:.6g}]"
+        head = (f"settings  push {p['push']:.1e}, rate_factor {p['rate_factor']:g}, imperfection {p['imperfection']:.1e}"
+                f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: ")
+        if lv.get("unclean"):
+            click.echo(head + f"no clean switch ({lv['unclean']}); push / 10")
+            continue
+        click.echo(head + f"[{lv['lo']:.6g}, {lv['hi']:.6g}]"
                    + (f", flipped: {', '.join(lv['flipped'])}" if lv["flipped"] else ", every check held"))
     click.echo(f"regime    {res.regime}")
     if res.status != "converged":

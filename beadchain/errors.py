@@ -39,3 +39,7 @@ class ContactRegimeError(SimulationError):
 
 class SearchError(BeadchainError, RuntimeError):
     """A D* search cannot produce a clean number (no clean thick->thin switch, ...)."""
+
+
+class UncleanSwitchError(SearchError):
+    """The outcomes switch more than once with D (thick, thin, thick, ...) at these settings."""

@@ -143,3 +143,39 @@ def test_variants_and_refinement_rules():
     push = dict((n, q) for n, _, q in variants(slower, 1e-5))["push"]
     assert push.approach_rate_factor == pytest.approx(0.02) and push.rate_factor == pytest.approx(0.00125)
     assert dict((n, q) for n, _, q in variants(Protocol(), 1e-5))["push"].approach_rate_factor is None
+
+
+def test_settings_without_a_clean_switch_are_kept_as_an_unclean_level_and_the_push_refined():
+    """At push 3e-4 the stand-in's outcome turns between thick and thin every 5e-5 of D (N = 4
+    (0.01, 0.1) gave thin, thick, thin at 0.15028, 0.15073, 0.1512: the push, removed at contact
+    while the thick beam buckles, decides there); from push 3e-5 on it switches once.  The search keeps the unclean settings as a
+    level, goes on with push / 10 and converges to the limit; where every push allowed stays
+    unclean, it ends with the error."""
+    from beadchain.errors import UncleanSwitchError
+
+    def bands(D):  # thick and thin in turn every 5e-5 of D
+        return "thick" if int(D * 2e4) % 2 else "thin"
+
+    def outcome(p, D):
+        return bands(D) if p.push > 1e-4 else ("thick" if D < switch_of(p) else "thin")
+
+    def harness_of(outcome):
+        def run(jobs):
+            return [dict(outcome=outcome(p, D), eps_contact=0.01) for p, D in jobs]
+
+        def search(p, guess, spread, seed):
+            s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
+            s.seed(seed)
+            return s.search(guess, spread, min_step=spread)
+        return search, run
+
+    search, run = harness_of(outcome)
+    v = converge(search, run, Protocol(push=3e-4, rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5)
+    assert v.levels[0].unclean and "switch cleanly" in v.levels[0].unclean and math.isnan(v.levels[0].lo)
+    assert v.levels[0].to_dict()["dstar"] is None
+    assert v.status == "converged" and v.final.protocol.push <= 3e-5 and v.levels[1].protocol.push == pytest.approx(3e-5)
+    assert v.final.lo < switch_of(v.final.protocol) <= v.final.hi and abs(v.final.dstar - 0.074) < 2e-4
+
+    search, run = harness_of(lambda p, D: bands(D))  # never clean
+    with pytest.raises(UncleanSwitchError, match="after settings"):
+        converge(search, run, Protocol(push=3e-4, rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5)

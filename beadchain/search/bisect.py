@@ -22,7 +22,7 @@ import numpy as np
 
 from ..model import theory
 from .._resources import data_json
-from ..errors import ParameterError, SearchError
+from ..errors import ParameterError, SearchError, UncleanSwitchError
 
 OutcomeFn = Callable[[Sequence[float]], List[dict]]
 
@@ -162,7 +162,7 @@ class Searcher:
         switches = sum(1 for (_, a), (_, b) in zip(seq, seq[1:]) if a != b)
         if switches > 1 or (seq and switches == 1 and seq[0][1] != "thick"):
             pattern = ", ".join(f"{D:.5g}:{o}" for D, o in seq)
-            raise SearchError(f"outcomes do not switch cleanly from thick to thin with D ({pattern})")
+            raise UncleanSwitchError(f"outcomes do not switch cleanly from thick to thin with D ({pattern})")
         nc = [D for D, r in self.runs.items() if r["outcome"] == "no-contact"]
         thin = [D for D, r in self.runs.items() if r["outcome"] == "thin"]
         if nc and thin and min(nc) < max(thin):

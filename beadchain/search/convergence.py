@@ -37,6 +37,14 @@ then lies inside the same bracket; the far end of the probe's bracket where one 
 Where the push keeps moving the switch however small it gets (contact exactly at the thick
 beam's buckling), the result is ``push-dependent``, reported with its trend (the D* of
 every push tried), never with a small error.
+
+Where the outcomes at one set of settings do not switch once with D (thick, thin, thick: the
+push, removed at first contact while the thick beam is at its buckling, decides the outcome
+instead of D), that set is kept as an unclean level and the search goes on with the push /
+10 (and, after a second unclean set in a row, the rate / 4 as well); if the last settings
+allowed are still unclean, the search ends with that error.  Measured at N = 4 (0.01, 0.1):
+push 3e-4 gives thin, thick, thin at D = 0.15028, 0.15073, 0.1512 at rate_factor 0.08 and at
+0.02; push 3e-5 gives thin at all three (D* = 0.14938 lies below them).
 """
 from __future__ import annotations
 
@@ -44,6 +52,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
+from ..errors import UncleanSwitchError
 from ..model.scene import DEFAULT_IMPERFECTION, Protocol
 
 CHECKS = ("push", "rate", "imperfection")
@@ -156,6 +165,8 @@ class Level:
     # run PROBE x tol beyond the mid-point on the flipped side: (lo, hi) when the probe brackets
     # it (a shift of at most PROBE x tol), or (probe, None) / (None, probe) when it lies beyond
     shifted: Dict[str, Tuple[Optional[float], Optional[float]]] = field(default_factory=dict)
+    # the search at these settings found no single thick -> thin switch (lo, hi are NaN): why
+    unclean: Optional[str] = None
 
     @property
     def dstar(self) -> float:
@@ -189,6 +200,9 @@ class Level:
         return out
 
     def to_dict(self) -> dict:
+        if self.unclean is not None:
+            return dict(protocol=asdict(self.protocol), lo=None, hi=None, dstar=None, flipped=[], shifts={},
+                        unclean=self.unclean)
         return dict(protocol=asdict(self.protocol), lo=self.lo, hi=self.hi, dstar=self.dstar, flipped=self.flipped,
                     shifts={k: dict(lo=v[0], hi=v[1], shift=self.shift(k), beyond_tol=self.big(k))
                             for k, v in self.shifted.items()})
@@ -228,7 +242,25 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
     seed: Dict[float, dict] = {}
     p = protocol
     for level in range(max_levels):
-        lo, hi = search(p, guess, spread, seed)
+        try:
+            lo, hi = search(p, guess, spread, seed)
+        except UncleanSwitchError as exc:
+            if not verify or level == max_levels - 1:
+                if levels:
+                    raise UncleanSwitchError(f"{exc}, after settings {'; '.join(_describe(lv.protocol) for lv in levels)}"
+                                             f"; and at {_describe(p)}") from None
+                raise
+            levels.append(Level(p, math.nan, math.nan, unclean=str(exc)))
+            if progress is not None:
+                progress(dict(phase=f"unclean switch at {_describe(p)}: push / {PUSH_FACTOR:g}", level=level, lo=None, hi=None))
+            again = len(levels) >= 2 and levels[-2].unclean is not None
+            early = p.decide_early
+            p = _moved(p, "push", check_strain)
+            if again:
+                p = _moved(p, "rate", check_strain)
+            p = p.replace(decide_early=early)
+            seed = {}
+            continue
         lv = Level(p, lo, hi)
         levels.append(lv)
         w = hi - lo
@@ -289,11 +321,13 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         guess = lv.dstar + max((lv.shift(k) for k in big), key=abs)  # at or beyond the probe
         spread = min(0.1, max(4.0 * w / guess, 2e-3))
         p = q
+    clean = [lv for lv in levels if lv.unclean is None]
     last = levels[-1]
-    pushes = [lv.protocol.push for lv in levels]
+    pushes = [lv.protocol.push for lv in clean]
     n_push = sum(1 for a, b in zip(pushes, pushes[1:]) if b < a)
-    trend = ", ".join(f"push {lv.protocol.push:.1e}: D* {lv.dstar:.6g}" for lv in levels)
-    spread_d = max(lv.dstar for lv in levels) - min(lv.dstar for lv in levels)
+    trend = ", ".join(f"push {lv.protocol.push:.1e}: D* {lv.dstar:.6g}" if lv.unclean is None else
+                      f"push {lv.protocol.push:.1e}: no clean switch" for lv in levels)
+    spread_d = max(lv.dstar for lv in clean) - min(lv.dstar for lv in clean)
     beyond = max((abs(last.shift(k)) for k in last.shifted), default=0.0)
     err = spread_d + beyond + 0.5 * (last.hi - last.lo)  # a measured spread, not a converged error
     if "push" in last.shifted and last.big("push") and n_push >= PUSH_DEPENDENT_AFTER:
@@ -305,7 +339,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                    f"NOT CONVERGED after {len(levels)} settings: checks still move D* by more than {PROBE * tol:g} ("
                    + ", ".join(f"{k} {'beyond ' if last.big(k) else ''}{last.shift(k):+.1e}" for k in last.shifted)
                    + "); D* by settings: "
-                   + "; ".join(f"{_describe(lv.protocol)}: {lv.dstar:.6g}" for lv in levels))
+                   + "; ".join(f"{_describe(lv.protocol)}: " + (f"{lv.dstar:.6g}" if lv.unclean is None else "no clean switch")
+                               for lv in levels))
 
 
 def _describe(p: Protocol) -> str:
