@@ -23,6 +23,8 @@ import json
 import os
 from pathlib import Path
 
+from _csvrows import append_rows
+
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
 RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
 FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
@@ -132,12 +134,7 @@ def main():
                 res = last[mode]
                 fh.write(json.dumps(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
                                          status=res.status, protocol=res.protocol)) + "\n")
-        first = not csv_path.exists()
-        with open(csv_path, "a", newline="") as fh:
-            wr = csv.DictWriter(fh, fieldnames=FIELDS)
-            if first:
-                wr.writeheader()
-            wr.writerows(new)
+        append_rows(csv_path, FIELDS, new)
         rows.extend(new)
     rows.sort(key=lambda r: (r["N"], r["T"] / r["t"], r["t"] + r["T"], r["mode"]))
     lines = [f"tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}, {os.cpu_count()} cores, "

@@ -21,6 +21,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from _csvrows import append_rows
+
 FIELDS = ["N", "t", "T", "dstar", "lo", "hi", "dt_factor", "check_dt_factor", "push", "rate_factor", "imperfection",
           "lo_outcome", "hi_outcome", "held", "lo_eps_c", "hi_eps_c", "wall_s"]
 
@@ -70,12 +72,7 @@ def main():
                        lo_eps_c=lo["eps_contact"], hi_eps_c=hi["eps_contact"], wall_s=time.perf_counter() - start)
             print(f"N={N} ({t}, {T}) [{rec['lo']:.6f}, {rec['hi']:.6f}] at dt_factor {q.dt_factor:g}: "
                   f"{lo['outcome']} / {hi['outcome']} ({'held' if row['held'] else 'FLIPPED'})", flush=True)
-            first = not csv_path.exists()
-            with open(csv_path, "a", newline="") as fh:
-                wr = csv.DictWriter(fh, fieldnames=FIELDS)
-                if first:
-                    wr.writeheader()
-                wr.writerow(row)
+            append_rows(csv_path, FIELDS, [row])
             rows.append(row)
     lines = [f"Final brackets of the benchmarked D* searches, both ends run again with dt_factor x {args.factor:g} "
              "(the search's final push, rate and imperfection kept). `held`: lo stays thick and hi thin, so the D* at "

@@ -23,6 +23,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from _csvrows import append_rows
+
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
 PAIRS = [
     (0.02, 0.025), (0.02, 0.03), (0.03, 0.04), (0.035, 0.05), (0.03, 0.05), (0.04, 0.06),
@@ -118,12 +120,7 @@ def main():
                 if not args.only_default and "dstar" in row:
                     row.update(reference(t, T, N, row["dstar"], row["err"], args.workers))
                     print(json.dumps(row), flush=True)
-                new = not csv_path.exists()
-                with open(csv_path, "a", newline="") as fh:
-                    w = csv.DictWriter(fh, fieldnames=FIELDS)
-                    if new:
-                        w.writeheader()
-                    w.writerow(row)
+                append_rows(csv_path, FIELDS, [row])
                 done[(N, t, T)] = row
     write_report(csv_path, out / "regimes.md")
 
