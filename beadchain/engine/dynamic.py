@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import after_contact, lammps_quote, write_inputs
+from .inputs import after_contact, write_frame, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 
@@ -113,8 +113,7 @@ class DynamicDriver(Driver):
         if self.dump_every is None or self._step % self.dump_every == 0:
             return
         self.lmp.command("undump traj")
-        self.lmp.command(f"write_dump all custom {lammps_quote(self.dump_path)} id mol type x y z diameter "
-                         "modify format float %.17g sort id append yes")
+        self.lmp.command(write_frame(self.dump_path))
 
     def strain_record(self) -> StrainRecord:
         num = self.num

@@ -174,6 +174,17 @@ def energy_scale(scene: Scene) -> float:
 
 
 QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
+# a trajectory frame: id mol type x y z (z = 0: MDAnalysis reads 3D) and the bead diameter, full precision
+DUMP_COLUMNS = "id mol type x y z diameter"
+DUMP_MODIFY = "format float %.17g sort id"
+# one sample of the series (fix print): columns eps, dthin, dthick, contact, state
+SAMPLE = '"${eps} ${dthin} ${dthick} ${contact} ${state}"'
+
+
+def write_frame(path, append: bool = True) -> str:
+    """The command that writes the current state as one frame of the dump at ``path``."""
+    return (f"write_dump all custom {lammps_quote(path)} {DUMP_COLUMNS} modify {DUMP_MODIFY} "
+            f"append {'yes' if append else 'no'}")
 
 
 def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = None) -> list:
@@ -189,16 +200,13 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
     first = ["variable        dthick_c equal ${dthick}"] if scene.protocol.decide_early else []
     if num.protocol != "dynamic":
         return first
-    sample = '"${eps} ${dthin} ${dthick} ${contact} ${state}"'
     first += [f"variable        off_check equal (step%{num.check_every})!=0",
-              f'if "${{off_check}}" then """print {sample} append {lammps_quote(series)} screen no"""']
+              f'if "${{off_check}}" then """print {SAMPLE} append {lammps_quote(series)} screen no"""']
     if dump is not None:
-        path = lammps_quote(dump["path"])
         first += [f"variable        off_frame equal (step%{dump['every']})!=0",
-                  'if "${off_frame}" then "undump traj" '
-                  f'"""write_dump all custom {path} id mol type x y z diameter modify format float %.17g sort id append yes""" '
-                  f'"""dump traj all custom {dump["every"]} {path} id mol type x y z diameter""" '
-                  '"dump_modify traj format float %.17g sort id append yes"']
+                  f'if "${{off_frame}}" then "undump traj" """{write_frame(dump["path"])}""" '
+                  f'"""dump traj all custom {dump["every"]} {lammps_quote(dump["path"])} {DUMP_COLUMNS}""" '
+                  f'"dump_modify traj {DUMP_MODIFY} append yes"']
     if num.rate == num.approach_rate:
         return first
     r = num.rate
@@ -211,8 +219,7 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
         f"fix             drive_hi hi move linear 0.0 {-0.5 * r:.17g} 0.0",
         f"variable        eps equal ${{eps_c}}+{r:.17g}*(time-${{t_c}})",
         "unfix           record",
-        f'fix             record all print {num.check_every_after} "${{eps}} ${{dthin}} ${{dthick}} ${{contact}} ${{state}}" '
-        f"append {lammps_quote(series)} screen no",
+        f"fix             record all print {num.check_every_after} {SAMPLE} append {lammps_quote(series)} screen no",
     ]
 
 
@@ -268,6 +275,9 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         check_every=num.check_every,
         check_after=num.check_every_after,
         after_contact=after_contact(scene, num, files["series"], dump),
+        sample=SAMPLE,
+        dump_columns=DUMP_COLUMNS,
+        dump_modify=DUMP_MODIFY,
         qs=dict(coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,

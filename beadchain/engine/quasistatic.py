@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import QS_COARSE, after_contact, energy_scale, lammps_quote, write_inputs
+from .inputs import QS_COARSE, after_contact, energy_scale, write_frame, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 from .result import STATE_CODES
@@ -120,8 +120,7 @@ class QuasiStaticDriver(Driver):
         """An accepted state: into the series and, with a dump, its frame is written."""
         self._series.append(row)
         if self.dump_path is not None:
-            self.lmp.command(f"write_dump all custom {lammps_quote(self.dump_path)} id mol type x y z diameter "
-                             f"modify format float %.17g sort id append {'yes' if self.frame_eps else 'no'}")
+            self.lmp.command(write_frame(self.dump_path, append=bool(self.frame_eps)))
             self.frame_eps.append(float(row[0]))
         return Observation(float(row[0]), row[3] > 0, int(round(row[4])))
 

@@ -25,7 +25,7 @@ from ..model.scene import Scene
 from .driver import Driver, DumpSpec, SavedState, StrainRecord
 from .approach import approach_for
 from .dynamic import DynamicDriver
-from .inputs import has_imperfection, write_inputs
+from .inputs import DUMP_COLUMNS, has_imperfection, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics, resolve
 from .protocols import DRIVERS, driver_for  # noqa: F401  (DRIVERS re-exported)
@@ -60,7 +60,7 @@ def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, recor
     else:
         strain, eps0 = dict(frame_eps=record.frame_eps), record.frame_eps[0]
     meta = dict(scene=scene.to_dict(), numerics=num.to_dict(), eps0=eps0, every=record.every, **strain,
-                columns="id mol type x y z diameter", n_atoms=info["n_atoms"], n_frames=info["n_frames"],
+                columns=DUMP_COLUMNS, n_atoms=info["n_atoms"], n_frames=info["n_frames"],
                 last_step=info["last_step"], box=info["box"],
                 note="dynamic runs: strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last "
                      "entry of `strain` with s0 <= s (the rate changes at first contact where the approach rate "
