@@ -27,15 +27,6 @@ FIELDS = ["N", "t", "T", "dstar", "lo", "hi", "dt_factor", "check_dt_factor", "p
           "lo_outcome", "hi_outcome", "held", "lo_eps_c", "hi_eps_c", "wall_s"]
 
 
-def _run(scene_dict: dict) -> dict:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from beadchain.engine.runner import LammpsRunner
-    from beadchain.model.scene import Scene
-
-    res = LammpsRunner(reuse_approach=True).run(Scene.from_dict(scene_dict))
-    return dict(outcome=res.outcome, eps_contact=res.eps_contact, wall_s=res.wall_s)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("jsonl", nargs="+", help="bench_dstar.jsonl files")
@@ -45,6 +36,7 @@ def main():
     args = ap.parse_args()
 
     from beadchain.model.scene import Protocol, Scene
+    from beadchain.search.dstar import _run_one  # one run as a D* search runs it (shared approach)
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -64,7 +56,7 @@ def main():
             p = Protocol(**rec["protocol"])
             q = p.replace(dt_factor=p.dt_factor * args.factor)
             start = time.perf_counter()
-            lo, hi = pool.map(_run, [Scene(t=t, T=T, N=N, D=rec[k], protocol=q).to_dict() for k in ("lo", "hi")])
+            lo, hi = pool.map(_run_one, [Scene(t=t, T=T, N=N, D=rec[k], protocol=q).to_dict() for k in ("lo", "hi")])
             row = dict(N=N, t=t, T=T, dstar=rec["dstar"], lo=rec["lo"], hi=rec["hi"], dt_factor=p.dt_factor,
                        check_dt_factor=q.dt_factor, push=p.push, rate_factor=p.rate_factor, imperfection=p.imperfection,
                        lo_outcome=lo["outcome"], hi_outcome=hi["outcome"],

@@ -223,12 +223,6 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
     ]
 
 
-def has_imperfection(scene: Scene, num: Numerics) -> bool:
-    """Does the input carry the imperfection's fix?  Its force c (2 y0) is zero on every free
-    node at N = 2 (one free node, at y0 = 0), and for imperfection 0."""
-    return bool(num.imp_thin) and scene.N > 2
-
-
 def box(scene: Scene) -> dict:
     margin = 0.6
     return dict(xlo=-0.5 * scene.D - margin, xhi=0.5 * scene.D + margin, ylo=-0.5 - margin, yhi=0.5 + margin)
@@ -267,7 +261,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
             kn=S * 4.0 / 3.0 * scene.Ec,
         ),
         push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
-        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=has_imperfection(scene, num)),
+        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=scene.imperfection_acts),
         o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
         ke_max=num.ke_max,
         skin=0.5 * scene.t,

@@ -25,7 +25,7 @@ from ..model.scene import Scene
 from .driver import Driver, DumpSpec, SavedState, StrainRecord
 from .approach import approach_for
 from .dynamic import DynamicDriver
-from .inputs import DUMP_COLUMNS, has_imperfection, write_inputs
+from .inputs import DUMP_COLUMNS, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics, resolve
 from .protocols import DRIVERS, driver_for  # noqa: F401  (DRIVERS re-exported)
@@ -191,7 +191,7 @@ def lammps_forces(scene: Scene, r_thin: np.ndarray, r_thick: np.ndarray, imperfe
         lmp = new_instance()
         try:
             lmp.file(str(paths["input"]))
-            imp = ("imperfect",) if has_imperfection(scene, num) and not imperfection else ()
+            imp = ("imperfect",) if scene.imperfection_acts and not imperfection else ()
             for fix in ("push_thin", "push_thick") + imp:
                 lmp.command(f"unfix {fix}")
             ids = np.asarray(lmp.numpy.extract_atom("id")).astype(int)

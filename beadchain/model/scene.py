@@ -207,12 +207,18 @@ class Scene:
         d = asdict(self)
         return d
 
+    @property
+    def imperfection_acts(self) -> bool:
+        """Does the imperfection put any force on a node?  Its force c (2 y0) is zero on every
+        free node at N = 2 (one free node per beam, at y0 = 0), and for imperfection 0."""
+        return self.N > 2 and self.protocol.imperfection > 0.0
+
     def equivalent(self) -> "Scene":
         """This scene with the settings that cannot change its run set to one value, for the keys
-        of saved runs and approach paths: at N = 2 the imperfection (its force c (2 y0) is zero
-        on the one free node of each beam, at y0 = 0, and the input is the same for every value),
-        so a check of the imperfection at N = 2 is the run itself, not a run of its own."""
-        if self.N == 2 and self.protocol.imperfection != 0.0:
+        of saved runs and approach paths: an imperfection that puts no force on any node (N = 2;
+        the input is the same for every value), so a check of the imperfection at N = 2 is the
+        run itself, not a run of its own."""
+        if not self.imperfection_acts and self.protocol.imperfection != 0.0:
             return self.with_protocol(imperfection=0.0)
         return self
 

@@ -254,11 +254,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             if progress is not None:
                 progress(dict(phase=f"unclean switch at {_describe(p)}: push / {PUSH_FACTOR:g}", level=level, lo=None, hi=None))
             again = len(levels) >= 2 and levels[-2].unclean is not None
-            early = p.decide_early
-            p = _moved(p, "push", check_strain)
-            if again:
-                p = _moved(p, "rate", check_strain)
-            p = p.replace(decide_early=early)
+            p = refine(p, ["push", "rate"] if again else ["push"], check_strain)
             seed = {}
             continue
         lv = Level(p, lo, hi)
