@@ -194,8 +194,8 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section); at most the machine's cores.")
 @click.option("--guess", type=float, default=None, help="First D to try, in ((t+T)/2, 1) (it changes the number of runs, not the result). [default: this model's measured lambda x (t+T), data/lambda_measured.json: by T/t for N = 2, 4, 62 inside the table, else lambda_N; else (t+T)(1/2 + sqrt(xi_N/2))]")
 @click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). [default: 0.003 on a row of the by-T/t table, up to half the change of lambda between rows, 0.03 from lambda_N]")
-@click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10, refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
-@click.option("--decide-early/--full-runs", default=True, show_default=True, help="End a run as 'thin' once the thick beam has been pushed back into its own side (the thin beam's snap is then certain), instead of simulating the snap; the rate check always runs in full.")
+@click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10 (and, where the slower rate starts after contact, that rate from contact), refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
+@click.option("--decide-early/--full-runs", default=True, show_default=True, help="End a run as 'thin' once the thick beam has been pushed back into its own side (the thin beam's snap is then certain), instead of simulating the snap; the checks run the thin end of the bracket in full as well.")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
 @click.option("--no-cache", is_flag=True, help="Neither read nor write any cache: finished runs and the shared approach phase are computed afresh and kept in memory only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...); progress stays on stderr.")
@@ -245,7 +245,8 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
     for lv in res.levels:
         p = lv["protocol"]
         head = (f"settings  push {p['push']:.1e}, rate_factor {p['rate_factor']:g}, imperfection {p['imperfection']:.1e}"
-                f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: ")
+                + (f", that rate from eps = {p['slow_from']:.4g}" if p.get("slow_from") is not None else "")
+                + f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: ")
         if lv.get("unclean"):
             click.echo(head + f"no clean switch ({lv['unclean']}); push / 10")
             continue

@@ -84,3 +84,14 @@ def test_the_imperfection_shares_keys_only_where_the_input_does_not_depend_on_it
         assert (texts[0] == texts[1]) is same
         assert (RunCache.key(a) == RunCache.key(b)) is same
         assert (approach.key(a) == approach.key(b)) is same
+
+
+def test_slow_from_shares_keys_where_one_rate_runs_throughout_and_never_splits_the_approach():
+    # with no slower rate after contact nothing switches at slow_from: the same run
+    a = bc.Scene(0.026, 0.072, 4, 0.12)
+    assert RunCache.key(a) == RunCache.key(a.with_protocol(slow_from=0.01))
+    # with one, the run differs, but the approach before contact is the same path
+    b = a.with_protocol(rate_factor=0.02, approach_rate_factor=0.08)
+    c = b.with_protocol(slow_from=0.01)
+    assert RunCache.key(b) != RunCache.key(c)
+    assert approach.key(b) == approach.key(c)

@@ -179,3 +179,76 @@ def test_settings_without_a_clean_switch_are_kept_as_an_unclean_level_and_the_pu
     search, run = harness_of(lambda p, D: bands(D))  # never clean
     with pytest.raises(UncleanSwitchError, match="after settings"):
         converge(search, run, Protocol(push=3e-4, rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5)
+
+
+def _harness_of(outcome, snap=0.02, contact=0.01):
+    """search and run on ``outcome(p, D)``; runs report a contact and (unless decided early as
+    thin) a snap strain, as real runs do."""
+    def run(jobs):
+        out = []
+        for p, D in jobs:
+            o = outcome(p, D)
+            out.append(dict(outcome=o, eps_contact=contact, eps_snap=None if (o == "thin" and p.decide_early) else snap))
+        return out
+
+    def search(p, guess, spread, seed):
+        s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
+        s.seed(seed)
+        return s.search(guess, spread, min_step=spread)
+    return search, run
+
+
+@pytest.mark.parametrize("harmful_after", [0.014, 0.018])
+def test_a_refined_rate_starts_before_the_snap_and_the_window_check_catches_a_late_start(harmful_after):
+    """Where the rate is refined (N >= 16), the refined search keeps the approach rate after
+    contact up to half way to the snap (contact 0.01, snap 0.02: slow_from 0.015).  A stand-in
+    whose switch moves by 3e-4 when the slow rate starts after ``harmful_after``: at 0.014 the
+    window check (the slow rate from contact) flips an end, and the search goes on slow from
+    contact; at 0.018 the window holds and is kept.  Either way the result brackets the limit."""
+    from beadchain.search.convergence import slow_from
+
+    assert slow_from([dict(eps_contact=0.01, eps_snap=0.02), dict(eps_contact=0.011, eps_snap=None)]) == pytest.approx(0.015)
+    assert slow_from([dict(eps_contact=0.01, eps_snap=0.02)], before=0.012) == 0.012  # never later than before
+    assert slow_from([dict(eps_contact=0.01, eps_snap=None)], before=None) is None
+
+    def switch(p):
+        late = p.slow_from is not None and p.slow_from > harmful_after
+        return switch_of(p) + (3e-4 if late else 0.0)
+
+    search, run = _harness_of(lambda p, D: "thick" if D < switch(p) else "thin")
+    v = converge(search, run, Protocol(rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5, N=62)
+    assert v.status == "converged"
+    windowed = [lv for lv in v.levels if lv.protocol.slow_from is not None]
+    assert windowed and windowed[0].protocol.slow_from == pytest.approx(0.015)
+    assert all(lv.protocol.rate_factor < 0.08 for lv in windowed)  # only where the rate was refined
+    assert any(c.setting == "window" for lv in windowed for c in lv.checks)
+    if harmful_after < 0.015:
+        assert "window" in windowed[0].flipped and windowed[0].big("window")
+        assert v.final.protocol.slow_from is None
+    else:
+        assert v.final.protocol.slow_from == pytest.approx(0.015)
+        assert all(c.held for c in v.final.checks if c.setting == "window")
+    assert v.final.lo < switch(v.final.protocol) <= v.final.hi and abs(v.final.dstar - 0.074) < 2e-4
+    # N = 4: the refined rate runs slow from contact
+    v4 = converge(search, run, Protocol(rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5, N=4)
+    assert all(lv.protocol.slow_from is None for lv in v4.levels)
+
+
+def test_an_early_decision_the_full_run_would_not_make_is_caught_and_the_search_runs_in_full():
+    """A stand-in whose early decision calls 'thin' 3e-4 below the full run's switch: the early
+    check (the thin end in full) flips it, its probe shows the shift beyond tol / 2, and the
+    search goes on in full, at the full runs' switch; the thick end is the search's own run."""
+    def outcome(p, D):
+        s = switch_of(p, push_slope=0.0, rate_slope=0.0, seed_slope=0.0)
+        return "thick" if D < s - (3e-4 if p.decide_early else 0.0) else "thin"
+
+    search, run = _harness_of(outcome)
+    v = converge(search, run, Protocol(rate_factor=0.08, decide_early=True), 0.0748, 0.01, check_strain=1e-5, N=62)
+    first = v.levels[0]
+    assert first.protocol.decide_early and "early" in first.flipped and first.big("early")
+    early = [c for c in first.checks if c.setting == "early"]
+    assert {c.expected for c in early} == {"thick", "thin"}
+    assert [c.held for c in early if c.D == first.hi] == [False]
+    assert v.status == "converged" and not v.final.protocol.decide_early
+    assert not any(c.setting == "early" for c in v.final.checks)  # nothing decided early to check
+    assert abs(v.final.dstar - 0.074) < 1e-4

@@ -119,7 +119,7 @@ def test_real_n2_search(tmp_path):
     assert 0.10 < res.dstar < 0.14  # the outcomes bound it
     # verified: both ends checked with push / 10, rate / 4 and imperfection / 10
     assert res.status == "converged"
-    assert {c["setting"] for c in res.checks} == {"push", "rate", "imperfection"}
+    assert {c["setting"] for c in res.checks} == {"push", "rate", "imperfection", "early"}  # N = 2: no window
     assert all(set(c) >= {"setting", "value", "D", "outcome"} for c in res.checks)
     assert res.err >= res.hi - res.lo
     # a repeated search reruns nothing: every run comes from the cache

@@ -88,10 +88,16 @@ def test_a_dump_of_an_early_decided_run_is_refused(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def test_the_rate_check_runs_in_full_and_the_refined_search_keeps_deciding_early():
+def test_the_early_check_runs_in_full_and_only_its_flip_stops_the_early_decision():
+    from beadchain.search.convergence import variants
+
     p = bc.Protocol(decide_early=True)
-    assert _moved(p, "rate", 1e-4).decide_early is False
-    assert _moved(p.replace(protocol="quasistatic"), "rate", 1e-4).decide_early is False
+    assert _moved(p, "early", 1e-4) == p.replace(decide_early=False)
+    assert _moved(p, "rate", 1e-4).decide_early is True  # the early check covers the rate check's too
+    assert _moved(p.replace(protocol="quasistatic"), "rate", 1e-4).decide_early is True
     assert _moved(p, "push", 1e-4).decide_early is True
+    assert "early" in [name for name, _, _ in variants(p, 1e-4)]
+    assert "early" not in [name for name, _, _ in variants(p.replace(decide_early=False), 1e-4)]
     q = refine(p, ["rate"], 1e-4)
     assert q.rate_factor == pytest.approx(p.rate_factor / 4) and q.decide_early is True
+    assert refine(p, ["early"], 1e-4) == p.replace(decide_early=False)

@@ -86,6 +86,41 @@ def test_rate_after_contact_switches_once_and_keeps_the_strain_continuous():
     assert res.outcome == "thin"
 
 
+def test_slow_from_keeps_the_approach_rate_after_contact_up_to_that_strain(tmp_path):
+    """N = 2 (0.026, 0.072), D = 0.14: contact at eps 0.0074, the thin snap at 0.0219.  With
+    slow_from = 0.0125 the samples keep the approach rate's spacing past contact up to 0.0125
+    and the slower rate's after it; the run ends as the run slow from contact does (the rate
+    matters near the snap), in fewer steps.  With slow_from past the snap it is the run at the
+    approach rate throughout.  The standalone input in plain lmp gives the same outcome."""
+    p = bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08)
+    scene = bc.Scene(0.026, 0.072, 2, 0.14, protocol=p)
+    plain = bc.run(scene)
+    win = bc.run(scene.with_protocol(slow_from=0.0125))
+    late = bc.run(scene.with_protocol(slow_from=0.5))
+    fast = bc.run(scene.with_protocol(rate_factor=0.08, approach_rate_factor=None))
+    n = win.numerics
+    before = n["approach_rate"] * n["dt"] * n["check_every"]
+    after = n["rate"] * n["dt"] * n["check_every_after"]
+    eps, d = win.series[:-1, 0], np.diff(win.series[:, 0])
+    fast_part = (eps > win.eps_contact + before) & (eps + d < 0.0125)
+    slow_part = eps > 0.0125 + before
+    assert fast_part.sum() > 100 and slow_part.sum() > 100
+    assert np.allclose(d[fast_part], before, rtol=1e-6, atol=0) and np.allclose(d[slow_part], after, rtol=1e-6, atol=0)
+    assert not np.isclose(before, after, rtol=1e-3)
+    assert win.eps_contact == plain.eps_contact
+    assert win.outcome == plain.outcome == "thin" and abs(win.eps_snap - plain.eps_snap) < 1e-6
+    assert win.steps < 0.85 * plain.steps
+    assert late.outcome == fast.outcome and abs(late.eps_snap - fast.eps_snap) < 1e-9
+    if _lmp_binary() is not None:
+        from beadchain.engine.inputs import write_inputs
+
+        write_inputs(scene.with_protocol(slow_from=0.0125), tmp_path, standalone=True)
+        out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+        m = re.search(r"beadchain outcome: state (\d) .* eps_contact = ([0-9.e-]+)", out.stdout)
+        assert m and m.group(1) == "2" and float(m.group(2)) == pytest.approx(win.eps_contact, rel=1e-9)
+
+
 @pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
 @pytest.mark.parametrize("D,state", [(0.10, "1"), (0.14, "2")])
 def test_written_input_with_a_slower_rate_after_contact_runs_in_plain_lmp(tmp_path, D, state):

@@ -56,11 +56,18 @@ def test_cli_rejects_non_integer_N():
 
 
 @pytest.mark.parametrize("field,value", [("dt_factor", 0.0), ("dt_factor", 1.5), ("push", -1.0), ("rate", 0.0),
-                                         ("eps_max", 0.95), ("protocol", "euler"), ("wall_limit", 0.0)])
+                                         ("eps_max", 0.95), ("protocol", "euler"), ("wall_limit", 0.0),
+                                         ("slow_from", 0.0), ("slow_from", 0.95), ("slow_from", float("nan"))])
 def test_protocol_rejects(field, value):
     with pytest.raises(bc.ParameterError) as err:
         bc.Protocol(**{field: value})
     assert err.value.name == field
+
+
+def test_slow_from_is_refused_for_the_quasistatic_protocol():
+    with pytest.raises(bc.ParameterError) as err:
+        bc.Protocol(protocol="quasistatic", slow_from=0.01)
+    assert err.value.name == "slow_from" and "dynamic" in str(err.value)
 
 
 def test_scene_is_plain_data():

@@ -78,7 +78,7 @@ def key(scene: Scene) -> str:
     d = scene.equivalent().to_dict()
     d.pop("D")
     proto = d["protocol"]
-    for name in ("rate", "rate_factor", "approach_rate_factor", "decide_early"):  # all after contact
+    for name in ("rate", "rate_factor", "approach_rate_factor", "slow_from", "decide_early"):  # all after contact
         proto.pop(name)
     proto["approach_rate"] = resolve(scene).approach_rate
     d["code"] = code_fingerprint()  # a saved approach of other templates, code or LAMMPS is not reused

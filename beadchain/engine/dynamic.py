@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import after_contact, write_frame, write_inputs
+from .inputs import after_contact, fast_steps, rate_switch, slow_window, write_frame, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 
@@ -63,6 +63,9 @@ class DynamicDriver(Driver):
         self._step = 0
         self.contact_step: Optional[int] = None
         self.contact_eps: Optional[float] = None
+        self.switch_at: Optional[int] = None  # step of the deferred rate switch (Protocol.slow_from)
+        self.switch_step: Optional[int] = None  # where the rate after contact began, and its strain
+        self.switch_eps: Optional[float] = None
         self._far = False
         self.lmp = new_instance()
         self.lmp.file(str(self.paths["input"]))
@@ -81,10 +84,20 @@ class DynamicDriver(Driver):
 
     def advance(self) -> Observation:
         target = min(self._step + self.chunk, self.num.max_steps)
+        if self.switch_at is not None:
+            target = min(target, self.switch_at)
         # "pre no" would skip the setup between chunks; measured here, that corrupts the run
         self.lmp.command(f"run {target} upto post no")
         self._step = int(self.lmp.get_thermo("step"))
-        return self._observe()
+        obs = self._observe()
+        if self.switch_at is not None and self._step >= self.switch_at and obs.state == 0:
+            self._switch(obs.eps)
+        return obs
+
+    def _switch(self, eps: float):
+        for cmd in rate_switch(self.num, str(self.paths["series"])):
+            self.lmp.command(cmd)
+        self.switch_at, self.switch_step, self.switch_eps = None, self._step, eps
 
     def touched(self, obs: Observation) -> Observation:
         dump = None if self.dump_every is None else {"path": str(self.dump_path), "every": self.dump_every}
@@ -93,6 +106,12 @@ class DynamicDriver(Driver):
         for cmd in cmds:
             self.lmp.command(cmd)
         self.contact_step, self.contact_eps = self._step, obs.eps
+        if slow_window(self.scene, self.num):  # the approach rate goes on up to slow_from
+            self.switch_at = self._step + fast_steps(self.scene, self.num, obs.eps)
+            if self.switch_at == self._step:
+                self._switch(obs.eps)
+        elif self.num.rate != self.num.approach_rate:
+            self.switch_step, self.switch_eps = self._step, obs.eps
         return obs
 
     def advance_far(self):
@@ -119,8 +138,8 @@ class DynamicDriver(Driver):
         num = self.num
         eps0 = 0.0 if self.start is None else self.start.eps
         segments = [[0, eps0, num.approach_rate * num.dt]]
-        if self.contact_step is not None and num.rate != num.approach_rate:
-            segments.append([self.contact_step, self.contact_eps, num.rate * num.dt])
+        if self.switch_step is not None:
+            segments.append([self.switch_step, self.switch_eps, num.rate * num.dt])
         return StrainRecord(every=self.dump_every or num.check_every, segments=segments)
 
     @classmethod

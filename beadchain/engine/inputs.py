@@ -194,9 +194,9 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
     between two checks), so where it falls between two samples the contact state is sampled
     too (and, with a ``dump`` {path, every}, written as a frame): the series and the trajectory
     hold the state the push was removed in.  Where the rate after contact differs from the
-    approach rate, the clamp pairs are re-driven at the new rate and the strain variable
-    continues from the contact strain; the samples are taken at the new check interval.  The
-    same list serves the Python drivers and the standalone input."""
+    approach rate, the rate switch (:func:`rate_switch`) follows, unless the protocol's
+    ``slow_from`` defers it (:func:`slow_window`).  The same list serves the Python drivers and
+    the standalone input."""
     first = ["variable        dthick_c equal ${dthick}"] if scene.protocol.decide_early else []
     if num.protocol != "dynamic":
         return first
@@ -207,10 +207,29 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
                   f'if "${{off_frame}}" then "undump traj" """{write_frame(dump["path"])}""" '
                   f'"""dump traj all custom {dump["every"]} {lammps_quote(dump["path"])} {DUMP_COLUMNS}""" '
                   f'"dump_modify traj {DUMP_MODIFY} append yes"']
-    if num.rate == num.approach_rate:
+    if slow_window(scene, num):
         return first
+    return first + rate_switch(num, series)
+
+
+def slow_window(scene: Scene, num: Numerics) -> bool:
+    """Does the rate switch wait for ``slow_from`` (instead of coming at first contact)?"""
+    return num.protocol == "dynamic" and scene.protocol.slow_from is not None and num.rate != num.approach_rate
+
+
+def fast_steps(scene: Scene, num: Numerics, eps: float) -> int:
+    """MD steps at the approach rate from strain ``eps`` (first contact) to ``slow_from``."""
+    return max(0, int(math.ceil((scene.protocol.slow_from - eps) / (num.approach_rate * num.dt))))
+
+
+def rate_switch(num: Numerics, series: str) -> list:
+    """The clamp pairs re-driven at the rate after contact, the strain variable continued from
+    the strain at the switch, and the samples taken at the new check interval (nothing where
+    the two rates are equal)."""
+    if num.rate == num.approach_rate:
+        return []
     r = num.rate
-    return first + [
+    return [
         "variable        eps_c equal ${eps}",
         "variable        t_c equal $(time:%.17g)",
         "unfix           drive_lo",
@@ -269,6 +288,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         check_every=num.check_every,
         check_after=num.check_every_after,
         after_contact=after_contact(scene, num, files["series"], dump),
+        window=dict(on=slow_window(scene, num), rate_switch=rate_switch(num, files["series"])),
         sample=SAMPLE,
         dump_columns=DUMP_COLUMNS,
         dump_modify=DUMP_MODIFY,

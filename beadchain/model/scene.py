@@ -53,6 +53,12 @@ class Protocol:
               rate after it).  Before contact the beams do not interact and the path is
               shared by every D; the snap happens after contact, so that is where a slower
               rate matters: a rate check can keep the approach and slow only what follows.
+    slow_from the strain from which the rate after contact applies (dynamic protocol, with an
+              approach rate that differs from it): between first contact and this strain the
+              clamps keep the approach rate.  Default None: from first contact.  The rate
+              matters where the symmetric state loses stability, near the snap; a D* search
+              sets this below the snapping strains it has measured, and checks it by a run
+              slow from contact (:mod:`beadchain.search.convergence`).
     gamma     viscous damping rate gamma (force -gamma*m*v on free nodes), in
               units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
               of the thin beam.
@@ -83,12 +89,13 @@ class Protocol:
               first contact, the thick beam has been pushed back into its own side past its
               deflection at contact by its flip threshold (half its free buckled deflection).
               Such a run gives the outcome and eps_c of the full run but no eps_s (the snap
-              is not simulated).  D* searches use it; their rate check runs in full.
+              is not simulated).  D* searches use it; their ``early`` check runs the thin end in full.
     """
 
     rate: Optional[float] = None
     rate_factor: float = 0.08
     approach_rate_factor: Optional[float] = None
+    slow_from: Optional[float] = None
     gamma: Optional[float] = None
     damping_ratio: float = 0.5
     dt_factor: float = 0.5
@@ -113,6 +120,12 @@ class Protocol:
         if self.approach_rate_factor is not None and not RATE_FACTOR_RANGE[0] <= self.approach_rate_factor <= RATE_FACTOR_RANGE[1]:
             raise ParameterError("approach_rate_factor", self.approach_rate_factor,
                                  f"must be in [{RATE_FACTOR_RANGE[0]:g}, {RATE_FACTOR_RANGE[1]:g}]")
+        _finite("slow_from", self.slow_from, allow_none=True)
+        if self.slow_from is not None:
+            if not self.slow_from < 0.9:
+                raise ParameterError("slow_from", self.slow_from, "must be in (0, 0.9) (a strain)")
+            if self.protocol != "dynamic":
+                raise ParameterError("slow_from", self.slow_from, "applies to the dynamic protocol only (give None)")
         _finite("gamma", self.gamma, positive=False, allow_none=True)
         if self.gamma is not None and self.gamma < 0:
             raise ParameterError("gamma", self.gamma, "must be >= 0")
@@ -217,10 +230,14 @@ class Scene:
         """This scene with the settings that cannot change its run set to one value, for the keys
         of saved runs and approach paths: an imperfection that puts no force on any node (N = 2;
         the input is the same for every value), so a check of the imperfection at N = 2 is the
-        run itself, not a run of its own."""
+        run itself, not a run of its own; and a ``slow_from`` where one rate runs throughout."""
+        out = self
         if not self.imperfection_acts and self.protocol.imperfection != 0.0:
-            return self.with_protocol(imperfection=0.0)
-        return self
+            out = out.with_protocol(imperfection=0.0)
+        p = self.protocol
+        if p.slow_from is not None and p.approach_rate_factor is None:
+            out = out.with_protocol(slow_from=None)  # one rate throughout: nothing switches at slow_from
+        return out
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scene":

@@ -10,10 +10,14 @@ when each setting is moved toward it.  The checks, at both ends:
 - ``push``: the push / 10, with the approach before contact / 4 where it ran faster than
   the rate after contact (never below that rate);
 - ``rate``: the strain rate after contact / 4 (the approach before contact, shared by every
-  D, is kept; quasi-static protocol: the strain step / 4), run in full (no early decision,
-  so the check also sees an early decision that the full run would not make);
+  D, is kept; quasi-static protocol: the strain step / 4);
 - ``imperfection``: the antisymmetric imperfection / 10 (a run without one is checked
-  with the default one instead).
+  with the default one instead);
+- ``window``: where the rate after contact waits for ``slow_from`` (the approach rate goes on
+  after contact up to that strain), the same run with that rate from first contact;
+- ``early``: where thin-side runs are decided early (``decide_early``), the thin end run in
+  full (the thick end is the same run either way: a run that ends thick was never decided
+  early), so the check sees an early decision that the full run would not make.
 
 If an end changes outcome, the settings are refined and the search continues there:
 
@@ -22,7 +26,16 @@ If an end changes outcome, the settings are refined and the search continues the
 - ``imperfection`` flipped: in dynamics the outcome then depends on the size of the seed
   of the antisymmetric mode, which is the signature of a delayed departure from the
   symmetric branch (a passage that is too fast): rate / 4.  Quasi-statically it is the
-  imperfection's own bias: imperfection / 10.
+  imperfection's own bias: imperfection / 10;
+- ``window`` flipped: the rate after contact from first contact (no ``slow_from``);
+- ``early`` flipped: runs in full.
+
+Where the rate is refined in dynamics, the refined search runs the approach rate on after
+contact up to ``slow_from``, set from the rate check's runs (which ran at the refined rate, in
+full): SLOW_WINDOW of the way from their contact strain to their earliest snap
+(:func:`slow_from`), never later than an earlier level's, for N >= WINDOW_MIN_N.  The rate matters where the
+symmetric state loses stability, just before the snap; the ``window`` check measures what
+the fast stretch before it does to the case at hand.
 
 Where an end flips, one probe run at that check's settings, ``tol`` / 2 beyond the mid-point
 on the flipped side, tells whether the check moved D* by more than ``tol`` / 2 (then the
@@ -55,7 +68,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 from ..errors import UncleanSwitchError
 from ..model.scene import DEFAULT_IMPERFECTION, Protocol
 
-CHECKS = ("push", "rate", "imperfection")
+CHECKS = ("push", "rate", "imperfection", "window", "early")
 PUSH_FACTOR = 10.0
 RATE_FACTOR = 4.0
 IMPERFECTION_FACTOR = 10.0
@@ -64,6 +77,16 @@ PUSH_DEPENDENT_AFTER = 2  # push refinements after which a switch that still mov
 # a flipped check is accepted if its D* lies within PROBE x tol of the mid-point; the bracket's
 # half-width is below tol / 2, so a converged D*'s err (half-width + that distance) is below tol
 PROBE = 0.5
+# the rate after contact starts this fraction of the way from contact to the snap (slow_from);
+# measured at N = 62 (0.02, 0.03), rate_factor 0.005, at the bracket ends D = 0.0735947 (thick)
+# and 0.0736333 (thin): contact at 0.004116, snap of the thick end at 0.006594.  Every outcome
+# and snapping strain (to 1e-7) was that of the run slow from contact for slow_from up to 0.0060
+# (76% of the way); at 0.0062 (84%) the thin end went thick
+SLOW_WINDOW = 0.5
+# ... and only for N >= 16: scripts/bench_rate_window.py (data/results/bench_rate_window/) found
+# the fast stretch harmless at N = 2, 16 and 62 up to half way, but at N = 4 (0.02, 0.025) even
+# a quarter of the way turned an end's outcome (where runs are short, so little is saved)
+WINDOW_MIN_N = 16
 
 
 @dataclass(frozen=True)
@@ -91,6 +114,26 @@ def _rate_value(p: Protocol) -> Tuple[str, float]:
     return ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
 
 
+def has_window(p: Protocol) -> bool:
+    """Does the rate switch of ``p`` wait for slow_from (a window check applies)?"""
+    return p.protocol == "dynamic" and p.slow_from is not None and p.approach_rate_factor is not None
+
+
+def slow_from(runs: Sequence[dict], before: Optional[float] = None) -> Optional[float]:
+    """Where a refined search's rate after contact should start, from runs at the bracket's ends
+    at that rate or faster (``eps_contact``, ``eps_snap``; runs decided early, without a snap,
+    are passed over): SLOW_WINDOW of the way from the latest contact to the earliest snap, and
+    not after ``before`` (an earlier level's).  ``before`` where no run tells."""
+    runs = [r for r in runs if r.get("eps_contact") is not None and r.get("eps_snap") is not None]
+    if not runs:  # no snap seen (decided early, or unresolved)
+        return before
+    c, e = max(r["eps_contact"] for r in runs), min(r["eps_snap"] for r in runs)
+    if not e > c:
+        return before
+    start = c + SLOW_WINDOW * (e - c)
+    return start if before is None else min(start, before)
+
+
 def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
     """``p`` with one setting moved one step toward the model's limit: push / PUSH_FACTOR; the
     rate after contact / RATE_FACTOR with the approach before it kept (the approach path is
@@ -112,22 +155,35 @@ def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
             return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None)
         slower = p.approach_rate_factor / RATE_FACTOR
         return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None if slower <= p.rate_factor else slower)
+    if setting == "window":
+        return p.replace(slow_from=None)
+    if setting == "early":
+        return p.replace(decide_early=False)
     if setting == "rate":
         if p.protocol == "quasistatic":
-            return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR, decide_early=False)
+            return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR)
         if p.rate is not None:
-            return p.replace(rate=p.rate / RATE_FACTOR, decide_early=False)
-        return p.replace(rate_factor=p.rate_factor / RATE_FACTOR, decide_early=False,
+            return p.replace(rate=p.rate / RATE_FACTOR)
+        return p.replace(rate_factor=p.rate_factor / RATE_FACTOR,
                          approach_rate_factor=p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor)
     return p.replace(imperfection=p.imperfection / IMPERFECTION_FACTOR if p.imperfection > 0 else DEFAULT_IMPERFECTION)
 
 
 def variants(p: Protocol, check_strain: float) -> List[Tuple[str, float, Protocol]]:
-    """The checked settings of protocol ``p``: (setting, value, protocol), one per CHECKS entry;
-    the value is the moved setting's (rate: rate_factor, or rate if explicit; quasi-static:
-    check_strain)."""
+    """The checked settings of protocol ``p``: (setting, value, protocol), one per CHECKS entry
+    that applies (``window`` only where the rate switch waits for slow_from); the value is the
+    moved setting's (rate: rate_factor, or rate if explicit; quasi-static: check_strain;
+    window: the slow_from checked against, the run's own)."""
     out = []
     for name in CHECKS:
+        if name == "window":
+            if has_window(p):
+                out.append((name, p.slow_from, _moved(p, name, check_strain)))
+            continue
+        if name == "early":
+            if p.decide_early:
+                out.append((name, 0.0, _moved(p, name, check_strain)))
+            continue
         q = _moved(p, name, check_strain)
         key = {"push": "push", "imperfection": "imperfection"}.get(name) or _rate_value(q)[0]
         out.append((name, getattr(q, key), q))
@@ -147,7 +203,9 @@ def refine(p: Protocol, flipped: Sequence[str], check_strain: float) -> Protocol
         moves.append("rate")
     if "imperfection" in flipped and (p.imperfection == 0 or p.protocol == "quasistatic"):
         moves.append("imperfection")
-    early = p.decide_early  # the rate check runs in full; the refined search keeps its own choice
+    if "window" in flipped:
+        moves.append("window")
+    early = p.decide_early and "early" not in flipped
     for setting in moves:
         p = _moved(p, setting, check_strain)
     return p.replace(decide_early=early)
@@ -229,7 +287,7 @@ RunFn = Callable[[Sequence[Tuple[Protocol, float]]], List[dict]]
 
 
 def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spread: float, check_strain: float,
-             tol: float = 1e-4, verify: bool = True, max_levels: int = MAX_LEVELS,
+             tol: float = 1e-4, verify: bool = True, max_levels: int = MAX_LEVELS, N: int = 0,
              progress: Optional[Callable[[dict], None]] = None) -> Verdict:
     """Search, check both ends, measure the shift of any check that flipped an end, and refine
     and search again while a shift exceeds ``PROBE`` x ``tol``.
@@ -237,6 +295,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
     ``search(protocol, guess, spread, seed)`` returns a bracket (lo thick, hi thin) at those
     settings, starting from the runs in ``seed`` (distance -> result) when there are any;
     ``run([(protocol, D), ...])`` runs scenes (several at once) and returns their results.
+    ``N`` (the beams' segments) decides whether a refined rate may start after contact
+    (WINDOW_MIN_N).
     """
     levels: List[Level] = []
     seed: Dict[float, dict] = {}
@@ -264,13 +324,15 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             return Verdict("unchecked", levels, 0.5 * w,
                            f"bracket half-width {0.5 * w:.1e}; NOT verified (checks switched off)")
         checked = variants(p, check_strain)
-        jobs = [(name, value, q, D, expected) for name, value, q in checked
-                for D, expected in ((lo, "thick"), (hi, "thin"))]
+        # (the early check's thick end is the search's own run: a run that ends thick was never
+        # decided early, so it is the full run)
+        jobs = [(name, value, p if name == "early" and expected == "thick" else q, D, expected)
+                for name, value, q in checked for D, expected in ((lo, "thick"), (hi, "thin"))]
         if progress is not None:
             progress(dict(phase="check", level=level, lo=lo, hi=hi, runs=len(jobs)))
-        # the rate checks run in full at the slower rate, the longest runs: they go to the workers
-        # first, so the shorter checks fill in beside them (the order changes no result)
-        order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] != "rate", jobs[i][4] != "thin"))
+        # the rate checks (slower) and the full runs of the early check are the longest: they go to
+        # the workers first, so the shorter checks fill in beside them (the order changes no result)
+        order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in ("rate", "early"), jobs[i][4] != "thin"))
         results = [None] * len(jobs)
         for i, r in zip(order, run([(jobs[i][2], jobs[i][3]) for i in order])):
             results[i] = r
@@ -308,9 +370,18 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             return Verdict("converged", levels, err,
                            f"bracket half-width {0.5 * w:.1e} + largest distance to a checked setting's D* "
                            f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
-                           f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g} and "
-                           f"imperfection {checked[2][1]:.2g}, measured on this case")
+                           f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g}, "
+                           f"imperfection {checked[2][1]:.2g}"
+                           + (f", the rate from contact (not from eps = {p.slow_from:.4g})" if has_window(p) else "")
+                           + (", the thin end in full (no early decision)" if p.decide_early else "")
+                           + ", measured on this case")
         q = refine(p, big, check_strain)
+        if (N >= WINDOW_MIN_N and has_window(q.replace(slow_from=0.5)) and _rate_value(q) != _rate_value(p)
+                and "window" not in big):
+            # the rate was refined: the approach rate goes on after contact up to a strain set
+            # from the snaps seen at the bracket's ends, at the refined rate (the rate check's) and
+            # at this level's (a faster rate snaps later); these runs are known (no new run)
+            q = q.replace(slow_from=slow_from(list(known["rate"].values()) + run([(p, lo), (p, hi)]), p.slow_from))
         # the refined settings' runs are known where they equal one check's settings
         match = [name for name, _, qq in checked if qq == q]
         seed = dict(known[match[0]]) if match else {}
@@ -341,4 +412,5 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
 
 def _describe(p: Protocol) -> str:
     name, value = _rate_value(p)
-    return f"push {p.push:.1e}, {name} {value if value is not None else 'default'}, imperfection {p.imperfection:.1e}"
+    return (f"push {p.push:.1e}, {name} {value if value is not None else 'default'}, imperfection {p.imperfection:.1e}"
+            + (f", rate from eps = {p.slow_from:.4g}" if has_window(p) else ""))

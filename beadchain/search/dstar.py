@@ -177,8 +177,8 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
 
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
     of runs, not the bracket.  ``decide_early`` (default) ends thin-side runs as soon as the thin
-    beam's snap is certain (:class:`Protocol`); the rate check runs in full, so an early
-    decision the full run would not make shows there.
+    beam's snap is certain (:class:`Protocol`); the ``early`` check runs the bracket's thin end
+    in full, so an early decision the full run would not make shows there.
     """
     if not isinstance(pair, Pair):
         raise ParameterError("pair", pair, "must be a beadchain.Pair(t, T, N, Ec)")
@@ -212,7 +212,7 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     s = spread if spread is not None else (s0 if guess is None else 0.03)
     try:
         verdict = converge(search, evaluate, protocol, g, s, resolve(pair.at(g, protocol)).check_strain,
-                           tol=tol, verify=verify, progress=progress)
+                           tol=tol, verify=verify, N=N, progress=progress)
     finally:
         evaluate.close()
     final = verdict.final
