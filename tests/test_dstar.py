@@ -2,6 +2,7 @@
 import pytest
 
 import beadchain as bc
+from beadchain.model.scene import Protocol
 from beadchain.search.dstar import Pair, Searcher, find_dstar
 from beadchain.errors import SearchError
 
@@ -174,28 +175,35 @@ def test_a_push_too_large_is_caught_and_refined_n2(tmp_path):
 
 
 def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path, monkeypatch):
-    # each approach path a batch needs is computed once, before the batch goes to the pool;
-    # the bracket is the one the search finds when every worker computes the paths itself
+    # each approach path that runs of a batch share is computed once, as a task of its own, and
+    # the idle worker meanwhile computes the path of the push check to come; the bracket is the
+    # one the search finds when every worker computes the paths itself
     from beadchain.engine import approach
     from beadchain.search import dstar
 
-    real = dstar.Evaluator._prepare
-    prepared = []
+    real = dstar.Evaluator._run_batch
+    evaluators = []
 
     def spy(self, scenes):
-        before = dict(self._approached)
-        real(self, scenes)
-        prepared.extend(k for k in self._approached if k not in before)
+        evaluators.append(self)
+        return real(self, scenes)
+
+    def each(self, scenes):
+        return list(self.pool.map(dstar._run_one, [sc.to_dict() for sc in scenes]))
 
     results = {}
     for name in ("shared", "each"):
         monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path / name))
-        monkeypatch.setattr(dstar.Evaluator, "_prepare", spy if name == "shared" else (lambda self, scenes: None))
+        monkeypatch.setattr(dstar.Evaluator, "_run_batch", spy if name == "shared" else each)
         approach._memo.clear()
         results[name] = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, workers=2, cache=tmp_path / name / "runs.jsonl")
     a, b = results["shared"], results["each"]
     assert (a.lo, a.hi, a.status) == (b.lo, b.hi, b.status) and a.status == "converged"
-    # the default settings and the push / 10 check: one path each, once (at N = 2 the
-    # imperfection / 10 check is the same run as the default one: Scene.equivalent)
-    assert len(prepared) == len(set(prepared)) >= 2
-    assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(set(prepared))
+    ev = evaluators[0]
+    # the default settings and the push / 10 check: one path each (at N = 2 the imperfection / 10
+    # check is the same run as the default one: Scene.equivalent); the push check's computed ahead,
+    # in the first round, while the default's path ran
+    push_scene = Pair(0.026, 0.072, 2).at(a.dstar, Protocol(push=Protocol().push / 10))
+    assert ev.paths_ahead == [approach.key(push_scene)]
+    assert len(ev._approached) >= 2 and set(ev.paths_ahead) <= set(ev._approached) and not ev._pending
+    assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(ev._approached)

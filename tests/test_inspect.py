@@ -139,3 +139,23 @@ def test_a_dump_ends_on_the_state_the_run_was_decided_on(tmp_path):
     assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-3)
     shape = traj.snap_shape()
     assert shape["thick"]["shape"] == "asymmetric" and shape["thin"]["shape"] == "symmetric"
+
+
+def test_a_dump_with_the_slow_rate_from_slow_from_maps_its_frames_to_strain(tmp_path):
+    """The rate changes at slow_from, not at contact: the sidecar's strain pieces say so, and the
+    outcome re-derived from the trajectory is the run's."""
+    import json
+
+    s = bc.Scene(0.026, 0.072, 2, 0.14, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08, slow_from=0.0125))
+    path = tmp_path / "w.lammpstrj"
+    res = bc.run(s, dump={"path": str(path)})
+    pieces = json.loads((tmp_path / "w.lammpstrj.json").read_text())["strain"]
+    assert len(pieces) == 2 and pieces[1][1] == pytest.approx(0.0125, abs=2 * pieces[0][2])
+    assert pieces[1][2] == pytest.approx(pieces[0][2] / 4, rel=1e-12)
+    d = Trajectory(path).derive()
+    assert d["outcome"] == res.outcome == "thin"
+    assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-9)
+    # eps_s is interpolated between samples: the frames (every check_every steps) and the series
+    # (every check_every_after steps after the switch) sample the slow stretch differently
+    n = res.numerics
+    assert abs(d["eps_snap"] - res.eps_snap) < 0.05 * n["rate"] * n["dt"] * n["check_every_after"]

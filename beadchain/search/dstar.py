@@ -13,10 +13,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 from ..model import theory
-from .convergence import converge
+from .convergence import converge, variants
 from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
 from ..model.scene import Protocol, Scene
@@ -106,33 +106,78 @@ def _prepare_approach(scene_dict: dict) -> bool:
 
 class Evaluator:
     """Runs scenes of one pair, several at once, through the cache; retries an unresolved
-    run once with eps_max doubled."""
+    run once with eps_max doubled.
+
+    Before the beams touch, a run depends on neither D nor the rate after contact, so runs of
+    one setting share an approach path (:mod:`beadchain.engine.approach`, through the disk
+    cache).  A batch's runs go to the pool at once, except those whose path this search has not
+    computed yet and that share it with another run of the batch: that path is computed once,
+    as a task of its own, and its runs follow it (else every worker would compute the same
+    path at once).  Where workers would idle while paths are computed, they compute the paths
+    of the checks to come (``upcoming``: scenes of the current settings' push and imperfection
+    checks), which the check round then finds ready.
+    """
 
     def __init__(self, pair: Pair, store: RunCache, workers: int):
         self.pair = pair
         self.store = store
+        self.workers = workers
         self.pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
         self._approached: dict = {}  # approach key -> the largest D it was prepared for
+        self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
+        self.upcoming: Callable[[float], List[Scene]] = lambda D: []
+        self.paths_ahead: List[str] = []  # keys of the paths computed ahead (for tests and reports)
 
-    def _prepare(self, scenes: Sequence[Scene]):
-        """Before a batch goes to the pool, compute each approach path it needs that this search
-        has not prepared yet, one process per path and in parallel, into the disk cache: else
-        every worker that starts a run of a new setting computes the same path at once."""
+    def _ready(self, k: str, D: float) -> bool:
+        pending = self._pending.get(k)
+        if pending is not None and pending[0].done():
+            del self._pending[k]
+            if pending[0].result():
+                self._approached[k] = max(pending[1], self._approached.get(k, -math.inf))
+        return D <= self._approached.get(k, -math.inf)
+
+    def _run_batch(self, scenes: Sequence[Scene]) -> List[dict]:
         from ..engine.approach import NO_DISK, key
 
-        if self.pool is None or os.environ.get(NO_DISK):
-            return  # one process: its memory shares the path; no disk cache: nothing to share through
-        need = {}
-        for s in scenes:
-            k = key(s)
-            if s.D > self._approached.get(k, -math.inf) and (k not in need or s.D > need[k].D):
-                need[k] = s
-        if len(need) == 0 or len(need) == len(scenes):
-            return  # nothing to share: a path per run
-        for k, ok in zip(need, self.pool.map(_prepare_approach, [s.to_dict() for s in need.values()])):
-            if ok:
-                self._approached[k] = need[k].D
+        dicts = [s.to_dict() for s in scenes]
+        if self.pool is None:
+            return [_run_one(d) for d in dicts]
+        if os.environ.get(NO_DISK):  # no disk cache: nothing to share a path through
+            return list(self.pool.map(_run_one, dicts))
+        groups: dict = {}  # approach key -> the runs that need that path, not computed yet
+        for i, sc in enumerate(scenes):
+            k = key(sc)
+            if not self._ready(k, sc.D):
+                groups.setdefault(k, []).append(i)
+        shared = {k: idx for k, idx in groups.items() if len(idx) >= 2 or k in self._pending}
+        paths = {}
+        for k, idx in shared.items():
+            D = max(scenes[i].D for i in idx)
+            if k in self._pending and self._pending[k][1] >= D:
+                paths[k] = self._pending.pop(k)
+            else:
+                paths[k] = (self.pool.submit(_prepare_approach, scenes[max(idx, key=lambda i: scenes[i].D)].to_dict()), D)
+        waiting = {i for idx in shared.values() for i in idx}
+        futures = {i: self.pool.submit(_run_one, dicts[i]) for i in range(len(scenes)) if i not in waiting}
+        idle = self.workers - len(paths) - len(futures)
+        if paths and idle > 0:  # workers that would wait for the paths: compute the checks' paths
+            reach = max(sc.D for sc in scenes)
+            for sc in self.upcoming(reach):
+                k = key(sc)
+                if idle <= 0:
+                    break
+                if k in paths or k in groups or k in self._pending or self._ready(k, sc.D):
+                    continue
+                self._pending[k] = (self.pool.submit(_prepare_approach, sc.to_dict()), sc.D)
+                self.paths_ahead.append(k)
+                idle -= 1
+        for k, (fut, D) in paths.items():
+            if fut.result():
+                self._approached[k] = max(D, self._approached.get(k, -math.inf))
+            for i in shared[k]:  # (if the path failed, the run explains why)
+                futures[i] = self.pool.submit(_run_one, dicts[i])
+        return [futures[i].result() for i in range(len(scenes))]
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
@@ -142,9 +187,7 @@ class Evaluator:
             if r is None:
                 first.setdefault(self.store.key(scenes[i]), i)
         todo = list(first.values())
-        self._prepare([scenes[i] for i in todo])
-        dicts = [scenes[i].to_dict() for i in todo]
-        results = list(self.pool.map(_run_one, dicts)) if self.pool else [_run_one(d) for d in dicts]
+        results = self._run_batch([scenes[i] for i in todo])
         for i, r in zip(todo, results):
             p = scenes[i].protocol
             if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
@@ -199,6 +242,10 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     searchers: List[Searcher] = []
 
     def search(p: Protocol, g: float, s: float, seed: dict):
+        # the push and imperfection checks of these settings need approach paths of their own:
+        # idle workers compute them ahead (the rate, window and early checks share this path)
+        ahead = [q for name, _, q in variants(p, check_strain) if name in ("push", "imperfection")] if verify else []
+        evaluate.upcoming = lambda D: [pair.at(D, q) for q in ahead]
         searcher = Searcher(lambda Ds: evaluate([(p, D) for D in Ds]), dmin=dmin, tol=tol, workers=workers,
                             progress=progress)
         searcher.seed(seed)
@@ -210,8 +257,9 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     g0, s0 = first_guess(t, T, N)
     g = guess or g0
     s = spread if spread is not None else (s0 if guess is None else 0.03)
+    check_strain = resolve(pair.at(g, protocol)).check_strain
     try:
-        verdict = converge(search, evaluate, protocol, g, s, resolve(pair.at(g, protocol)).check_strain,
+        verdict = converge(search, evaluate, protocol, g, s, check_strain,
                            tol=tol, verify=verify, N=N, progress=progress)
     finally:
         evaluate.close()
