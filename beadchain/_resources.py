@@ -18,7 +18,11 @@ _REPO = Path(__file__).resolve().parent.parent
 
 
 def package_dir(package: str, folder: str, marker: str) -> Path:
-    """The folder of ``package``'s files (checked by the presence of ``marker``)."""
+    """The folder of ``package``'s files (checked by the presence of ``marker``): the checkout's
+    own folder where this code runs from a source checkout (so that a checkout on the path, in
+    front of an installed copy, reads its own templates and data), else the installed data."""
+    if (_REPO / folder / marker).is_file():
+        return _REPO / folder
     try:
         found = Path(str(resources.files(package)))
         if (found / marker).is_file():

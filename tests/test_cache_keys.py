@@ -95,3 +95,23 @@ def test_slow_from_shares_keys_where_one_rate_runs_throughout_and_never_splits_t
     c = b.with_protocol(slow_from=0.01)
     assert RunCache.key(b) != RunCache.key(c)
     assert approach.key(b) == approach.key(c)
+
+
+def test_a_checkout_in_front_of_the_installed_package_reads_its_own_templates_and_data(tmp_path):
+    # a copy of the source tree on PYTHONPATH shadows the installed package: its code must not
+    # render the installed templates (nor read the installed data), or code and templates mismatch
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(bc.__file__).resolve().parent.parent
+    for name in ("beadchain", "lammps_templates", "data"):
+        shutil.copytree(repo / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__", "results"))
+    code = ("from beadchain.engine.inputs import _environment; from beadchain._resources import package_dir; "
+            "print(_environment().loader.searchpath[0]); print(package_dir('beadchain.data', 'data', 'lambda_measured.json'))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                         env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    templates, data = out.stdout.split()
+    assert Path(templates) == tmp_path / "lammps_templates" and Path(data) == tmp_path / "data"

@@ -79,9 +79,9 @@ PUSH_DEPENDENT_AFTER = 2  # push refinements after which a switch that still mov
 PROBE = 0.5
 # the rate after contact starts this fraction of the way from contact to the snap (slow_from);
 # measured at N = 62 (0.02, 0.03), rate_factor 0.005, at the bracket ends D = 0.0735947 (thick)
-# and 0.0736333 (thin): contact at 0.004116, snap of the thick end at 0.006594.  Every outcome
-# and snapping strain (to 1e-7) was that of the run slow from contact for slow_from up to 0.0060
-# (76% of the way); at 0.0062 (84%) the thin end went thick
+# and 0.0736333 (thin): contact at 0.004116, snap of the thick end at 0.006594.  Both outcomes
+# (and the thick end's snapping strain, within 3e-8) were those of the runs slow from contact
+# for slow_from up to 0.0060 (76% of the way); at 0.0062 (84%) the thin end went thick
 SLOW_WINDOW = 0.5
 # ... and only for N >= 16: scripts/bench_rate_window.py (data/results/bench_rate_window/) found
 # the fast stretch harmless at N = 2, 16 and 62 up to half way, but at N = 4 (0.02, 0.025) even
