@@ -159,24 +159,14 @@ def test_settings_without_a_clean_switch_are_kept_as_an_unclean_level_and_the_pu
     def outcome(p, D):
         return bands(D) if p.push > 1e-4 else ("thick" if D < switch_of(p) else "thin")
 
-    def harness_of(outcome):
-        def run(jobs):
-            return [dict(outcome=outcome(p, D), eps_contact=0.01) for p, D in jobs]
-
-        def search(p, guess, spread, seed):
-            s = Searcher(lambda Ds: run([(p, D) for D in Ds]), dmin=DMIN, tol=1e-4, workers=2)
-            s.seed(seed)
-            return s.search(guess, spread, min_step=spread)
-        return search, run
-
-    search, run = harness_of(outcome)
+    search, run = _harness_of(outcome)
     v = converge(search, run, Protocol(push=3e-4, rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5)
     assert v.levels[0].unclean and "switch cleanly" in v.levels[0].unclean and math.isnan(v.levels[0].lo)
     assert v.levels[0].to_dict()["dstar"] is None
     assert v.status == "converged" and v.final.protocol.push <= 3e-5 and v.levels[1].protocol.push == pytest.approx(3e-5)
     assert v.final.lo < switch_of(v.final.protocol) <= v.final.hi and abs(v.final.dstar - 0.074) < 2e-4
 
-    search, run = harness_of(lambda p, D: bands(D))  # never clean
+    search, run = _harness_of(lambda p, D: bands(D))  # never clean
     with pytest.raises(UncleanSwitchError, match="after settings"):
         converge(search, run, Protocol(push=3e-4, rate_factor=0.08), 0.0748, 0.01, check_strain=1e-5)
 
@@ -252,3 +242,13 @@ def test_an_early_decision_the_full_run_would_not_make_is_caught_and_the_search_
     assert v.status == "converged" and not v.final.protocol.decide_early
     assert not any(c.setting == "early" for c in v.final.checks)  # nothing decided early to check
     assert abs(v.final.dstar - 0.074) < 1e-4
+
+
+def test_a_quasistatic_search_of_long_beams_refines_without_a_window():
+    """The slow window is a dynamic setting: a quasi-static search at N >= 16 whose push is
+    refined goes on without one (asking whether a window could act once built a quasi-static
+    protocol with slow_from, which the protocol refuses)."""
+    search, run, _ = harness(seed_slope=0.0)
+    v = converge(search, run, Protocol(protocol="quasistatic", push=3e-3), 0.075, 0.03, check_strain=1e-5, N=62)
+    assert len(v.levels) >= 2 and all(lv.protocol.slow_from is None for lv in v.levels)
+    assert v.final.protocol.push < 3e-3 and v.status == "converged"

@@ -214,7 +214,7 @@ def after_contact(scene: Scene, num: Numerics, series: str, dump: dict | None = 
 
 def slow_window(scene: Scene, num: Numerics) -> bool:
     """Does the rate switch wait for ``slow_from`` (instead of coming at first contact)?"""
-    return num.protocol == "dynamic" and scene.protocol.slow_from is not None and num.rate != num.approach_rate
+    return scene.protocol.slow_window and num.rate != num.approach_rate
 
 
 def fast_steps(scene: Scene, num: Numerics, eps: float) -> int:

@@ -159,6 +159,17 @@ class Protocol:
     def replace(self, **changes) -> "Protocol":
         return replace(self, **changes)
 
+    @property
+    def two_rates(self) -> bool:
+        """Is the rate before contact set apart from the rate after it (``approach_rate_factor``)?"""
+        return self.approach_rate_factor is not None
+
+    @property
+    def slow_window(self) -> bool:
+        """Does the switch to the rate after contact wait for ``slow_from``?  Only where the two
+        rates are set apart (``slow_from`` is refused for the quasi-static protocol)."""
+        return self.slow_from is not None and self.two_rates
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -234,8 +245,7 @@ class Scene:
         out = self
         if not self.imperfection_acts and self.protocol.imperfection != 0.0:
             out = out.with_protocol(imperfection=0.0)
-        p = self.protocol
-        if p.slow_from is not None and p.approach_rate_factor is None:
+        if self.protocol.slow_from is not None and not self.protocol.slow_window:
             out = out.with_protocol(slow_from=None)  # one rate throughout: nothing switches at slow_from
         return out
 

@@ -114,11 +114,6 @@ def _rate_value(p: Protocol) -> Tuple[str, float]:
     return ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
 
 
-def has_window(p: Protocol) -> bool:
-    """Does the rate switch of ``p`` wait for slow_from (a window check applies)?"""
-    return p.protocol == "dynamic" and p.slow_from is not None and p.approach_rate_factor is not None
-
-
 def slow_from(runs: Sequence[dict], before: Optional[float] = None) -> Optional[float]:
     """Where a refined search's rate after contact should start, from runs at the bracket's ends
     at that rate or faster (``eps_contact``, ``eps_snap``; runs decided early, without a snap,
@@ -177,7 +172,7 @@ def variants(p: Protocol, check_strain: float) -> List[Tuple[str, float, Protoco
     out = []
     for name in CHECKS:
         if name == "window":
-            if has_window(p):
+            if p.slow_window:
                 out.append((name, p.slow_from, _moved(p, name, check_strain)))
             continue
         if name == "early":
@@ -372,11 +367,11 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                            f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
                            f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g}, "
                            f"imperfection {checked[2][1]:.2g}"
-                           + (f", the rate from contact (not from eps = {p.slow_from:.4g})" if has_window(p) else "")
+                           + (f", the rate from contact (not from eps = {p.slow_from:.4g})" if p.slow_window else "")
                            + (", the thin end in full (no early decision)" if p.decide_early else "")
                            + ", measured on this case")
         q = refine(p, big, check_strain)
-        if (N >= WINDOW_MIN_N and has_window(q.replace(slow_from=0.5)) and _rate_value(q) != _rate_value(p)
+        if (N >= WINDOW_MIN_N and q.protocol == "dynamic" and q.two_rates and _rate_value(q) != _rate_value(p)
                 and "window" not in big):
             # the rate was refined: the approach rate goes on after contact up to a strain set
             # from the snaps seen at the bracket's ends, at the refined rate (the rate check's) and
@@ -413,4 +408,4 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
 def _describe(p: Protocol) -> str:
     name, value = _rate_value(p)
     return (f"push {p.push:.1e}, {name} {value if value is not None else 'default'}, imperfection {p.imperfection:.1e}"
-            + (f", rate from eps = {p.slow_from:.4g}" if has_window(p) else ""))
+            + (f", rate from eps = {p.slow_from:.4g}" if p.slow_window else ""))
