@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -15,3 +16,24 @@ def append_rows(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None
         if first:
             wr.writeheader()
         wr.writerows(rows)
+
+
+def read_rows(path: Path) -> list:
+    """The rows of the CSV at ``path`` (none if it does not exist yet)."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def final_brackets(paths: Iterable[Path]) -> dict:
+    """(N, t, T) -> the record of the last default ('early') search of that case in the
+    bench_dstar.jsonl files ``paths`` (scripts/bench_dstar.py): its bracket, err and settings."""
+    out = {}
+    for path in paths:
+        for line in Path(path).read_text().splitlines():
+            rec = json.loads(line)
+            if rec.get("mode", "early") == "early":
+                out[(int(rec["N"]), float(rec["t"]), float(rec["T"]))] = rec
+    return out

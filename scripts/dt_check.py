@@ -14,14 +14,12 @@ Writes dt_check.csv and dt_check.md into --out (a case already there is not run 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from _csvrows import append_rows
+from _csvrows import append_rows, final_brackets, read_rows
 
 FIELDS = ["N", "t", "T", "dstar", "lo", "hi", "dt_factor", "check_dt_factor", "push", "rate_factor", "imperfection",
           "lo_outcome", "hi_outcome", "held", "lo_eps_c", "hi_eps_c", "wall_s"]
@@ -41,14 +39,9 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "dt_check.csv"
-    rows = list(csv.DictReader(open(csv_path, newline=""))) if csv_path.exists() else []
+    rows = read_rows(csv_path)
     done = {(int(r["N"]), float(r["t"]), float(r["T"])) for r in rows}
-    cases = {}
-    for path in args.jsonl:
-        for line in Path(path).read_text().splitlines():
-            rec = json.loads(line)
-            if rec.get("mode", "early") == "early":
-                cases[(int(rec["N"]), float(rec["t"]), float(rec["T"]))] = rec  # the last search of each case
+    cases = final_brackets(args.jsonl)  # the last search of each case
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for (N, t, T), rec in sorted(cases.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1])):
             if (N, t, T) in done:

@@ -64,6 +64,11 @@ def main():
                          "starting from push / 10 and rate / 4 of the settings the default ended at (the reference is "
                          "then slower than anything the default used); the old reference D* is kept as "
                          "superseded_ref_dstar")
+    ap.add_argument("--beyond-protocol", default=None, metavar="JSON",
+                    help="with --fill-refs: (re)compute the reference of the rows of --N / --pair starting from push "
+                         "/ 10 and rate / 4 of this protocol (a JSON dict of beadchain.Protocol fields, for example "
+                         "the final protocol of a newer default search: its approach rate and slow_from are kept); "
+                         "the old reference D* is kept as superseded_ref_dstar")
     args = ap.parse_args()
 
     import beadchain as bc
@@ -86,7 +91,15 @@ def main():
                 row = done.get((N, t, T))
                 if row is None or row.get("dstar") in (None, ""):
                     continue
-                if args.beyond_final:
+                if args.beyond_protocol:
+                    start = bc.Protocol(**json.loads(args.beyond_protocol))
+                    old = row.get("ref_dstar")
+                    res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers, start=start)
+                    if "ref_dstar" not in res:
+                        print(json.dumps(dict(N=N, t=t, T=T, **res)), flush=True)
+                        continue
+                    row.update(res, superseded_ref_dstar=old)
+                elif args.beyond_final:
                     push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
                     if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, ""):
                         continue  # the default did not refine (the standard reference is beyond it), or done
@@ -127,10 +140,12 @@ def main():
 
 def reference_protocol(start=None):
     """The settings a reference starts from: push / 10 and rate / 4 of the default protocol, or
-    of ``start`` = (push, rate_factor)."""
+    of ``start`` = (push, rate_factor), or of ``start`` a Protocol (its other settings kept)."""
     import beadchain as bc
 
     p0 = bc.Protocol()
+    if isinstance(start, bc.Protocol):
+        return start.replace(push=start.push / 10, rate_factor=start.rate_factor / 4, decide_early=True)
     push, rate_factor = start or (p0.push, p0.rate_factor)
     return p0.replace(push=push / 10, rate_factor=rate_factor / 4)
 

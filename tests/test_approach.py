@@ -46,3 +46,129 @@ def test_an_approach_path_runs_just_past_the_distance_asked_and_is_extended_when
     n = len(near.eps)
     assert (far.eps[:n] == near.eps).all() and (far.rel[:n] == near.rel).all()  # the same path, further
     approach._memo.clear()
+
+
+# N = 4 (0.015, 0.09): the final bracket of the regime benchmark at the default settings
+# (data/results/bench_regimes/bench_dstar.jsonl)
+RESCALE_PAIR = (0.015, 0.09, 4)
+RESCALE_BRACKET = (0.1385852895, 0.1386777105)
+
+
+def _anti(x, N):
+    from beadchain.engine.approach import mirror
+    return 0.5 * (x - mirror(x, N))
+
+
+def _same_runs_from(scene, run_path, rescaled_path, ends):
+    """Runs of ``scene`` at each (D, expected outcome) of ``ends``, once from each path: the
+    same outcome (the expected one) and eps_c, and eps_s within 1e-9."""
+    from beadchain.engine import approach
+
+    for D, expected in ends:
+        at = scene.replace(D=D)
+        out = []
+        for path in (run_path, rescaled_path):
+            approach._memo.clear()
+            approach._memo[approach.key(at)] = path
+            out.append(LammpsRunner(reuse_approach=True).run(at))
+        assert out[0].outcome == out[1].outcome == expected
+        assert out[0].eps_contact == out[1].eps_contact
+        assert out[1].eps_snap == pytest.approx(out[0].eps_snap, rel=1e-9)
+    approach._memo.clear()
+
+
+def test_a_run_without_imperfection_is_its_own_mirror_image_and_the_imperfection_is_odd(tmp_path, monkeypatch):
+    """MODEL.md: the model is mirror-symmetric (y -> -y).  The approach path without an
+    imperfection is its own mirror image to round-off; with one, its antisymmetric part grows in
+    proportion to it (linear response) while its symmetric part moves at second order."""
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    t, T, N = RESCALE_PAIR
+    D = RESCALE_BRACKET[1]
+    paths = {a: approach.compute_approach(bc.Scene(t, T, N, D, protocol=bc.Protocol(imperfection=a)), 1.05 * D)
+             for a in (0.0, 1e-5, 1e-4)}
+    K = min(len(p.eps) for p in paths.values())
+    p0, p5, p4 = (paths[a].rel[:K] for a in (0.0, 1e-5, 1e-4))
+    assert abs(approach.mirror(p0, N) - p0).max() <= 1e-14  # 8.9e-16 measured
+    assert (approach.mirror(approach.mirror(p4, N), N) == p4).all()
+    a5, a4 = _anti(p5, N), _anti(p4, N)
+    assert abs(a4).max() > 1e-7  # the seed is there (4.6e-6 measured)
+    assert abs(a4 - 10.0 * a5).max() <= 1e-4 * abs(a4).max()  # linear: 1e-6 relative measured
+    s5, s4 = p5 - a5, p4 - a4
+    shift4, shift5 = abs(s4 - p0).max(), abs(s5 - p0).max()
+    assert 0 < shift4 < abs(a4).max()
+    assert shift5 == pytest.approx(shift4 / 100.0, rel=0.05)  # second order in the imperfection
+
+
+def test_the_imperfection_checks_path_is_the_searchs_path_rescaled_and_runs_the_same(tmp_path, monkeypatch):
+    """The path at imperfection / 10 is the path at the imperfection with its antisymmetric
+    part / 10: against the path run from eps = 0, and in full runs from both at both ends of
+    the bracket (thick below, thin above): the same outcome and eps_c, eps_s within 1e-9."""
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    monkeypatch.setenv(approach.NO_DISK, "1")
+    approach._memo.clear()
+    t, T, N = RESCALE_PAIR
+    lo, hi = RESCALE_BRACKET
+    p = bc.Protocol(decide_early=False)
+    sa = bc.Scene(t, T, N, hi, protocol=p)
+    sb = sa.with_protocol(imperfection=p.imperfection / 10)
+    run_b = approach.compute_approach(sb, approach.EXTEND * hi)
+    resc = approach.rescaled(approach.compute_approach(sa, approach.EXTEND * hi), sb, p.imperfection, sb.protocol.imperfection)
+    K = min(len(run_b.eps), len(resc.eps))
+    assert K > 50 and (run_b.eps[:K] == resc.eps[:K]).all()
+    seed = abs(_anti(run_b.rel[:K], N)).max()
+    assert abs(_anti(resc.rel[:K], N) - _anti(run_b.rel[:K], N)).max() <= 1e-4 * seed
+    assert abs(resc.rel[:K] - run_b.rel[:K]).max() <= 0.02 * seed  # 0.8% measured: the symmetric part's a^2
+    assert abs(resc.vel[:K] - run_b.vel[:K]).max() <= 0.02 * abs(_anti(run_b.vel[:K], N)).max()
+    _same_runs_from(sb, run_b, resc, ((lo, "thick"), (hi, "thin")))
+
+
+def test_a_path_that_differs_only_in_the_imperfection_is_rescaled_not_run(tmp_path, monkeypatch):
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    approach._memo.clear()
+    s = bc.Scene(0.026, 0.072, 4, 0.13)
+    base = approach.get_approach(s, need=0.13)
+    runs = []
+    real = approach.compute_approach
+    monkeypatch.setattr(approach, "compute_approach", lambda sc, reach=None: runs.append(sc) or real(sc, reach))
+    approach._memo.clear()  # from the disk cache, as in a worker process
+    for b in (1e-5, 1e-6, 0.0):
+        sc = s.with_protocol(imperfection=b)
+        assert approach.rescales_from(sc, s)
+        ap = approach.get_approach(sc, need=0.13)
+        assert (ap.eps == base.eps).all()
+        assert abs(_anti(ap.rel, 4) - b / 1e-4 * _anti(base.rel, 4)).max() <= 1e-15
+    assert runs == []
+    # a path far off (further than the saved one reaches) is run; so is one from too large an imperfection
+    approach.get_approach(s.with_protocol(imperfection=1e-5), need=0.2)
+    big = s.with_protocol(imperfection=1e-3)
+    approach.get_approach(big, need=0.13)
+    assert not approach.rescales_from(big.with_protocol(imperfection=1e-4), big)
+    assert len(runs) == 2
+    # N = 2: the imperfection puts no force on any node, and every value shares one path
+    two = bc.Scene(0.026, 0.072, 2, 0.118)
+    assert approach.key(two) == approach.key(two.with_protocol(imperfection=1e-5)) and approach._sources(two) == []
+    approach._memo.clear()
+
+
+@pytest.mark.slow
+def test_the_rescaled_path_of_the_quasistatic_protocol_runs_the_same(tmp_path, monkeypatch):
+    """Quasi-static paths are equilibria: the same rescaling holds.  N = 4 (0.02, 0.06), whose
+    quasi-static D* is 0.100921: both sides, from the path run at 1e-5 and the rescaled one."""
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    monkeypatch.setenv(approach.NO_DISK, "1")
+    p = bc.Protocol(protocol="quasistatic")
+    sa = bc.Scene(0.02, 0.06, 4, 0.1009, protocol=p)
+    sb = sa.with_protocol(imperfection=1e-5)
+    run_b = approach.compute_approach(sb, 1.05 * sa.D)
+    resc = approach.rescaled(approach.compute_approach(sa, 1.05 * sa.D), sb, 1e-4, 1e-5)
+    K = min(len(run_b.eps), len(resc.eps))
+    assert abs(resc.rel[:K] - run_b.rel[:K]).max() <= 0.02 * abs(_anti(run_b.rel[:K], 4)).max()  # 0.3% measured
+    _same_runs_from(sb, run_b, resc, ((0.10087, "thick"), (0.10097, "thin")))

@@ -207,3 +207,23 @@ def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path
     assert ev.paths_ahead == [approach.key(push_scene)]
     assert len(ev._approached) >= 2 and set(ev.paths_ahead) <= set(ev._approached) and not ev._pending
     assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(ev._approached)
+
+
+def test_a_search_rescales_the_imperfection_checks_path_instead_of_running_it(tmp_path, monkeypatch):
+    # N = 4: the imperfection / 10 check needs the search's path with its antisymmetric part / 10
+    # (beadchain.engine.approach.rescaled); only the default's and the push check's paths are run
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    approach._memo.clear()
+    ran = []
+    real = approach.compute_approach
+    monkeypatch.setattr(approach, "compute_approach",
+                        lambda sc, reach=None: ran.append(sc.protocol) or real(sc, reach))
+    res = find_dstar(Pair(0.026, 0.072, 4), tol=1e-3, cache=tmp_path / "runs.jsonl")
+    assert res.status == "converged"
+    imperfection_checks = [c for c in res.checks if c["setting"] == "imperfection"]
+    assert imperfection_checks and all(c["value"] == pytest.approx(1e-5) for c in imperfection_checks)
+    assert ran and all(p.imperfection == Protocol().imperfection for p in ran)
+    assert {p.push for p in ran} == {Protocol().push, Protocol().push / 10}
+    approach._memo.clear()

@@ -10,7 +10,16 @@ to eps_max, the outcome is ``no-contact`` without any further run.
 
 The saved states fall on the run's check grid, so contact is detected at the
 same steps as in a run from eps = 0: the shortcut changes nothing but the cost
-(measured in tests/test_approach.py).  Quasi-static runs share their approach
+(measured in tests/test_approach.py).
+
+Paths that differ only in the antisymmetric imperfection are not run twice.  The model is
+mirror-symmetric (y -> -y) and the imperfection's force is odd in y; before contact the
+antisymmetric part of a path is the linear response to that force (its amplitude is of the
+order of the imperfection, far from any antisymmetric instability of a lone beam), and the
+symmetric part does not feel it to first order.  So the path at imperfection b is the path at
+a with its antisymmetric part scaled by b / a (:func:`rescaled`), exact up to terms of order
+a^2 (a <= DERIVE_MAX, measured against the run at b in tests/test_approach.py and
+``scripts/bench_imperfection_path.py``).  Quasi-static runs share their approach
 the same way: the path is the sequence of equilibria at the coarse strain steps,
 velocities zero.  The path is run by the protocol's driver
 (:meth:`beadchain.engine.driver.Driver.advance_far`).
@@ -119,6 +128,78 @@ def disk_cache(enabled: bool = True):
             os.environ[NO_DISK] = old
 
 
+# a path is rescaled only between imperfections of at most this: the antisymmetric part is then
+# linear to 1e-6 relative, and the symmetric part that the rescaled path keeps of the saved one
+# differs from the run's by a second-order shift, 0.8-12% of the check's antisymmetric seed,
+# which left outcome, eps_c and eps_s unchanged (eps_s to 2e-12 relative) at N = 4 and 62
+# (tests/test_approach.py, data/results/bench_imperfection_path/)
+DERIVE_MAX = 1.0e-4
+
+
+def mirror(a: np.ndarray, N: int) -> np.ndarray:
+    """Positions or velocities (..., 2(N+3), 2), in atom-ID order (j = -1..N+1 per beam), of
+    the mirror image y -> -y: node j takes node N - j's x and minus its y."""
+    per = N + 3
+    order = np.concatenate([np.arange(per)[::-1], per + np.arange(per)[::-1]])
+    out = a[..., order, :].copy()
+    out[..., 1] *= -1.0
+    return out
+
+
+def rescaled(ap: Approach, scene: Scene, a: float, b: float) -> Approach:
+    """The approach path at imperfection ``b`` from ``ap``, the path at imperfection ``a`` > 0
+    of the same scene otherwise: symmetric part kept, antisymmetric part times b / a."""
+    N, f = scene.N, b / a
+    rel = 0.5 * (ap.rel + mirror(ap.rel, N)) + 0.5 * f * (ap.rel - mirror(ap.rel, N))
+    vel = 0.5 * (ap.vel + mirror(ap.vel, N)) + 0.5 * f * (ap.vel - mirror(ap.vel, N))
+    dc = np.array([overlap_distance(r, N, scene.t, scene.T) for r in rel])
+    return Approach(np.array(ap.eps), dc, rel, vel, ap.complete)
+
+
+def _sources(scene: Scene) -> list:
+    """Scenes whose saved path gives ``scene``'s by :func:`rescaled`: the same but for an
+    imperfection a in (0, DERIVE_MAX], the default one or ten times ``scene``'s (whose own
+    must be at most DERIVE_MAX too: the symmetric part keeps a's second-order shift)."""
+    from ..model.scene import DEFAULT_IMPERFECTION
+
+    b = scene.protocol.imperfection
+    if scene.N <= 2 or b > DERIVE_MAX:  # N = 2: the imperfection puts no force on any node (one path)
+        return []
+    out = []
+    for a in (DEFAULT_IMPERFECTION, 10.0 * b):
+        if 0.0 < a <= DERIVE_MAX and a != b and all(a != s.protocol.imperfection for s in out):
+            out.append(scene.with_protocol(imperfection=a))
+    return out
+
+
+def rescales_from(scene: Scene, other: Scene) -> bool:
+    """Is ``scene``'s path the rescaled path of ``other``'s (so that it need not be run)?"""
+    k = key(other)
+    return any(key(src) == k for src in _sources(scene))
+
+
+def _load(path: Path) -> Optional[Approach]:
+    try:
+        with np.load(path) as z:
+            return Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]))
+    except Exception:  # unreadable (cut, junk, another format): computed again and replaced
+        return None
+
+
+def _saved(scene: Scene, use_disk: bool, need: Optional[float]) -> Optional[Approach]:
+    """``scene``'s path from memory or the disk cache, if it is there and reaches ``need``."""
+    k = key(scene)
+    if k in _memo and _reaches(_memo[k], need):
+        return _memo[k]
+    path = cache_dir() / f"approach-{k}.npz"
+    if use_disk and path.exists():
+        ap = _load(path)
+        if ap is not None and _reaches(ap, need):
+            _memo[k] = ap
+            return ap
+    return None
+
+
 def _reaches(ap: Approach, need: Optional[float]) -> bool:
     return ap.complete or need is None or bool(len(ap.dc)) and float(np.max(ap.dc)) >= need
 
@@ -127,22 +208,20 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
     """The approach path of ``scene``'s beams, from memory, the disk cache or a run.  A run goes
     until beams EXTEND x ``need`` apart would touch (STOP_FACTOR x (t + T) without ``need``);
     a saved path that stopped short of ``need`` is run again that far."""
-    k = key(scene)
-    if k in _memo and _reaches(_memo[k], need):
-        return _memo[k]
     use_disk = use_disk and not os.environ.get(NO_DISK)
+    ap = _saved(scene, use_disk, need)
+    if ap is not None:
+        return ap
+    k = key(scene)
     path = cache_dir() / f"approach-{k}.npz"
-    if use_disk and path.exists():
-        try:
-            with np.load(path) as z:
-                ap = Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]))
-            if _reaches(ap, need):
-                _memo[k] = ap
-                return ap
-        except Exception:  # unreadable (cut, junk, another format): computed again and replaced below
-            pass
-    reach = STOP_FACTOR * (scene.t + scene.T) if need is None else EXTEND * need
-    ap = compute_approach(scene, reach)
+    for src in _sources(scene):
+        base = _saved(src, use_disk, need)
+        if base is not None:
+            ap = rescaled(base, scene, src.protocol.imperfection, scene.protocol.imperfection)
+            break
+    else:
+        reach = STOP_FACTOR * (scene.t + scene.T) if need is None else EXTEND * need
+        ap = compute_approach(scene, reach)
     _memo[k] = ap
     if use_disk:
         try:

@@ -114,8 +114,9 @@ class Evaluator:
     computed yet and that share it with another run of the batch: that path is computed once,
     as a task of its own, and its runs follow it (else every worker would compute the same
     path at once).  Where workers would idle while paths are computed, they compute the paths
-    of the checks to come (``upcoming``: scenes of the current settings' push and imperfection
-    checks), which the check round then finds ready.
+    of the checks to come (``upcoming``: scenes of the current settings' push check, and of the
+    imperfection check where its path is not the current one rescaled), which the check round
+    then finds ready.
     """
 
     def __init__(self, pair: Pair, store: RunCache, workers: int):
@@ -243,8 +244,11 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
 
     def search(p: Protocol, g: float, s: float, seed: dict):
         # the push and imperfection checks of these settings need approach paths of their own:
-        # idle workers compute them ahead (the rate, window and early checks share this path)
-        ahead = [q for name, _, q in variants(p, check_strain) if name in ("push", "imperfection")] if verify else []
+        # idle workers compute them ahead (the rate, window and early checks share this path;
+        # the imperfection check's is this path rescaled where it can be, not run)
+        ahead = [q for name, _, q in variants(p, check_strain)
+                 if name == "push" or name == "imperfection" and not rescales_from(pair.at(g, q), pair.at(g, p))
+                 ] if verify else []
         evaluate.upcoming = lambda D: [pair.at(D, q) for q in ahead]
         searcher = Searcher(lambda Ds: evaluate([(p, D) for D in Ds]), dmin=dmin, tol=tol, workers=workers,
                             progress=progress)
@@ -252,6 +256,7 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
         searchers.append(searcher)
         return searcher.search(g, s, min_step=s)
 
+    from ..engine.approach import rescales_from
     from ..engine.numerics import resolve
 
     g0, s0 = first_guess(t, T, N)
