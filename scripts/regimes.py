@@ -101,7 +101,9 @@ def main():
                     row.update(res, superseded_ref_dstar=old)
                 elif args.beyond_final:
                     push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
-                    if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, ""):
+                    beyond = reference_protocol((push, rate_factor))
+                    if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, "") and \
+                            (float(row["ref_push"]), float(row["ref_rate_factor"])) == (beyond.push, beyond.rate_factor):
                         continue  # the default did not refine (the standard reference is beyond it), or done
                     old = row.get("ref_dstar")
                     res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers,
