@@ -311,3 +311,26 @@ def test_fit_with_one_pair_per_N(tmp_path):
                          dstar=0.07, runs=1, wall_s=0.0, finished_at="x"))
     conn.close()
     assert_one_line_error(cli("fit", "--db", db), "2 or more")
+
+
+def test_an_approach_file_of_the_wrong_shape_is_run_again_not_rescaled(tmp_path, monkeypatch):
+    # a saved path whose arrays do not fit the scene (written by hand under the right name) is
+    # neither used nor rescaled into the imperfection check's path: it is run again
+    import numpy as np
+
+    from beadchain.engine import approach
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    s = bc.Scene(0.026, 0.072, 4, 0.13)
+    approach._memo.clear()
+    good = approach.get_approach(s, need=0.13)
+    (f,) = tmp_path.glob("approach-*.npz")
+    np.savez(f, eps=good.eps, dc=good.dc, rel=good.rel[:, :5], vel=good.vel[:, :5], complete=good.complete)
+    approach._memo.clear()
+    check = approach.get_approach(s.with_protocol(imperfection=1e-5), need=0.13)
+    assert check.rel.shape == good.rel.shape and np.isfinite(check.rel).all()
+    np.savez(f, eps=good.eps, dc=good.dc, rel=np.full_like(good.rel, np.nan), vel=good.vel, complete=good.complete)
+    approach._memo.clear()
+    again = approach.get_approach(s, need=0.13)
+    assert (again.rel == good.rel).all()
+    approach._memo.clear()

@@ -130,7 +130,7 @@ def disk_cache(enabled: bool = True):
 
 # a path is rescaled only between imperfections of at most this: the antisymmetric part is then
 # linear to 1e-6 relative, and the symmetric part that the rescaled path keeps of the saved one
-# differs from the run's by a second-order shift, 0.8-12% of the check's antisymmetric seed,
+# differs from the run's by a second-order shift, at most 12% of the check's antisymmetric seed,
 # which left outcome, eps_c and eps_s unchanged (eps_s to 2e-12 relative) at N = 4 and 62
 # (tests/test_approach.py, data/results/bench_imperfection_path/)
 DERIVE_MAX = 1.0e-4
@@ -186,6 +186,14 @@ def _load(path: Path) -> Optional[Approach]:
         return None
 
 
+def _fits(ap: Approach, scene: Scene) -> bool:
+    """Are a loaded path's arrays those of ``scene``'s beams (K states of 2(N+3) atoms)?  A
+    file that does not fit (cut, or written by hand) is run again and replaced."""
+    K, atoms = len(ap.eps), 2 * (scene.N + 3)
+    return (ap.eps.ndim == 1 and ap.dc.shape == (K,) and ap.rel.shape == (K, atoms, 2)
+            and ap.vel.shape == (K, atoms, 2) and bool(np.all(np.isfinite(ap.rel))) and bool(np.all(np.isfinite(ap.vel))))
+
+
 def _saved(scene: Scene, use_disk: bool, need: Optional[float]) -> Optional[Approach]:
     """``scene``'s path from memory or the disk cache, if it is there and reaches ``need``."""
     k = key(scene)
@@ -194,7 +202,7 @@ def _saved(scene: Scene, use_disk: bool, need: Optional[float]) -> Optional[Appr
     path = cache_dir() / f"approach-{k}.npz"
     if use_disk and path.exists():
         ap = _load(path)
-        if ap is not None and _reaches(ap, need):
+        if ap is not None and _fits(ap, scene) and _reaches(ap, need):
             _memo[k] = ap
             return ap
     return None
