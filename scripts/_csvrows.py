@@ -18,6 +18,11 @@ def append_rows(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None
         wr.writerows(rows)
 
 
+def case_key(row: dict) -> tuple:
+    """(N, t, T) of a results row or record, as numbers: the key a script resumes by."""
+    return int(row["N"]), float(row["t"]), float(row["T"])
+
+
 def read_rows(path: Path) -> list:
     """The rows of the CSV at ``path`` (none if it does not exist yet)."""
     path = Path(path)
@@ -35,5 +40,5 @@ def final_brackets(paths: Iterable[Path]) -> dict:
         for line in Path(path).read_text().splitlines():
             rec = json.loads(line)
             if rec.get("mode", "early") == "early":
-                out[(int(rec["N"]), float(rec["t"]), float(rec["T"]))] = rec
+                out[case_key(rec)] = rec
     return out

@@ -23,7 +23,7 @@ import json
 import os
 from pathlib import Path
 
-from _csvrows import append_rows
+from _csvrows import append_rows, case_key
 
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
 RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
@@ -44,7 +44,7 @@ def regime_pairs(path: Path, Ns) -> dict:
     with open(path, newline="") as fh:
         for r in csv.DictReader(fh):
             if int(r["N"]) in Ns:
-                out[(int(r["N"]), float(r["t"]), float(r["T"]))] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
+                out[case_key(r)] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
     return dict(sorted(out.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1], kv[0][1] + kv[0][2])))
 
 

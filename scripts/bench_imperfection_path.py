@@ -28,7 +28,7 @@ import os
 import time
 from pathlib import Path
 
-from _csvrows import append_rows, final_brackets, read_rows
+from _csvrows import append_rows, case_key, final_brackets, read_rows
 
 FIELDS = ["N", "t", "T", "lo", "hi", "push", "rate_factor", "slow_from", "a", "b", "states",
           "max_dpos", "max_dvel", "max_antisym_pos", "max_antisym_vel", "max_sym_shift",
@@ -63,7 +63,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "bench_imperfection_path.csv"
     rows = read_rows(csv_path)
-    done = {(int(r["N"]), float(r["t"]), float(r["T"])) for r in rows}
+    done = {case_key(r) for r in rows}
     recs = final_brackets(args.jsonl)  # the last search of each case
     for case in args.case:
         N, t, T = case.split(",")
@@ -88,10 +88,10 @@ def main():
         assert np.array_equal(path_b.eps[:K], resc.eps[:K])
 
         def anti(x):
-            return 0.5 * (x - approach.mirror(x, N))
+            return approach.parts(x, N)[1]
 
         def sym(x):
-            return 0.5 * (x + approach.mirror(x, N))
+            return approach.parts(x, N)[0]
 
         row = dict(N=N, t=t, T=T, lo=lo, hi=hi, push=p.push, rate_factor=p.rate_factor, slow_from=p.slow_from, a=a, b=b,
                    states=K, max_dpos=float(np.abs(path_b.rel[:K] - resc.rel[:K]).max()),

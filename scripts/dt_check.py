@@ -19,7 +19,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from _csvrows import append_rows, final_brackets, read_rows
+from _csvrows import append_rows, case_key, final_brackets, read_rows
 
 FIELDS = ["N", "t", "T", "dstar", "lo", "hi", "dt_factor", "check_dt_factor", "push", "rate_factor", "imperfection",
           "lo_outcome", "hi_outcome", "held", "lo_eps_c", "hi_eps_c", "wall_s"]
@@ -40,7 +40,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "dt_check.csv"
     rows = read_rows(csv_path)
-    done = {(int(r["N"]), float(r["t"]), float(r["T"])) for r in rows}
+    done = {case_key(r) for r in rows}
     cases = final_brackets(args.jsonl)  # the last search of each case
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for (N, t, T), rec in sorted(cases.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1])):

@@ -23,7 +23,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from _csvrows import append_rows
+from _csvrows import append_rows, case_key
 
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
 PAIRS = [
@@ -81,7 +81,7 @@ def main():
     if csv_path.exists():
         with open(csv_path, newline="") as fh:
             for r in csv.DictReader(fh):
-                done[(int(r["N"]), float(r["t"]), float(r["T"]))] = r
+                done[case_key(r)] = r
     pairs = [tuple(float(v) for v in p.split(",")) for p in args.pair] if args.pair else PAIRS
     Ns = args.N or [2, 4, 62]
     if args.fill_refs:
@@ -91,23 +91,19 @@ def main():
                 row = done.get((N, t, T))
                 if row is None or row.get("dstar") in (None, ""):
                     continue
+                start = None
                 if args.beyond_protocol:
                     start = bc.Protocol(**json.loads(args.beyond_protocol))
-                    old = row.get("ref_dstar")
-                    res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers, start=start)
-                    if "ref_dstar" not in res:
-                        print(json.dumps(dict(N=N, t=t, T=T, **res)), flush=True)
-                        continue
-                    row.update(res, superseded_ref_dstar=old)
                 elif args.beyond_final:
                     push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
                     beyond = reference_protocol((push, rate_factor))
                     if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, "") and \
                             (float(row["ref_push"]), float(row["ref_rate_factor"])) == (beyond.push, beyond.rate_factor):
                         continue  # the default did not refine (the standard reference is beyond it), or done
+                    start = (push, rate_factor)
+                if start is not None:
                     old = row.get("ref_dstar")
-                    res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers,
-                                    start=(push, rate_factor))
+                    res = reference(t, T, N, float(row["dstar"]), float(row["err"]), args.workers, start=start)
                     if "ref_dstar" not in res:  # failed: the row keeps its reference, the log says why
                         print(json.dumps(dict(N=N, t=t, T=T, **res)), flush=True)
                         continue

@@ -55,8 +55,8 @@ RESCALE_BRACKET = (0.1385852895, 0.1386777105)
 
 
 def _anti(x, N):
-    from beadchain.engine.approach import mirror
-    return 0.5 * (x - mirror(x, N))
+    from beadchain.engine.approach import parts
+    return parts(x, N)[1]
 
 
 def _same_runs_from(scene, run_path, rescaled_path, ends):

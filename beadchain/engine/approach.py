@@ -146,12 +146,18 @@ def mirror(a: np.ndarray, N: int) -> np.ndarray:
     return out
 
 
+def parts(a: np.ndarray, N: int) -> tuple:
+    """(symmetric, antisymmetric) parts of positions or velocities under y -> -y (:func:`mirror`)."""
+    m = mirror(a, N)
+    return 0.5 * (a + m), 0.5 * (a - m)
+
+
 def rescaled(ap: Approach, scene: Scene, a: float, b: float) -> Approach:
     """The approach path at imperfection ``b`` from ``ap``, the path at imperfection ``a`` > 0
     of the same scene otherwise: symmetric part kept, antisymmetric part times b / a."""
     N, f = scene.N, b / a
-    rel = 0.5 * (ap.rel + mirror(ap.rel, N)) + 0.5 * f * (ap.rel - mirror(ap.rel, N))
-    vel = 0.5 * (ap.vel + mirror(ap.vel, N)) + 0.5 * f * (ap.vel - mirror(ap.vel, N))
+    (rs, ra), (vs, va) = parts(ap.rel, N), parts(ap.vel, N)
+    rel, vel = rs + f * ra, vs + f * va
     dc = np.array([overlap_distance(r, N, scene.t, scene.T) for r in rel])
     return Approach(np.array(ap.eps), dc, rel, vel, ap.complete)
 
