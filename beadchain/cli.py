@@ -251,7 +251,10 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
             click.echo(head + f"no clean switch ({lv['unclean']}); push / 10")
             continue
         click.echo(head + f"[{lv['lo']:.6g}, {lv['hi']:.6g}]"
-                   + (f", flipped: {', '.join(lv['flipped'])}" if lv["flipped"] else ", every check held"))
+                   + (f", flipped: {', '.join(lv['flipped'])}" if lv["flipped"] else ", every check held")
+                   + (" (the rate's flip is the imperfection's bias: with the imperfection / 10 as well both ends held)"
+                      if lv.get("explained_by_joint_check") else "")
+                   + ("; rate and imperfection refined together" if lv.get("joint_refined") else ""))
     click.echo(f"regime    {res.regime}")
     if res.status != "converged":
         click.echo(f"warning   {res.status}: the +- above is the measured spread, not a converged error (see error)", err=True)

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from beadchain.search.convergence import converge, refine, variants
+from beadchain.search.convergence import JOINT, converge, refine, variants
 from beadchain.model.scene import DEFAULT_IMPERFECTION, Protocol
 from beadchain.search.bisect import Searcher
 
@@ -57,15 +57,22 @@ def test_checks_catch_push_and_rate_and_the_result_brackets_the_limit():
     assert final.protocol.push < 3e-3 and final.protocol.rate_factor < 0.08
     assert len(v.levels) >= 2 and v.levels[0].flipped
     # every check is recorded: six per level (3 settings x 2 ends) plus one probe per flipped
-    # setting; where an end flipped at the last level, the probe bracketed that check's D*
-    # within the tolerance of the mid-point
-    assert all(len(lv.checks) == 6 + len(lv.shifted) for lv in v.levels)
+    # setting, plus both ends at the rate check's rate with the imperfection / 10 where the rate
+    # moved D* beyond the probe; here the rate's effect is the rate's own, so that joint check
+    # flips as well and never stops a refinement; where an end flipped at the last level, the
+    # probe bracketed that check's D* within the tolerance of the mid-point
+    for lv in v.levels:
+        joint = [c for c in lv.checks if c.setting == JOINT]
+        assert len(joint) == (2 if "rate" in lv.shifted and lv.big("rate") else 0)
+        assert len(lv.checks) == 6 + len(lv.shifted) + len(joint)
+        assert not lv.explained
+    assert any(c.setting == JOINT and not c.held for c in v.checks)
     assert set(final.shifted) == set(final.flipped)
     assert all(not final.big(k) and abs(final.shift(k)) <= 0.5e-4 for k in final.shifted)
     for k, (lo, hi) in final.shifted.items():  # the probe's bracket holds the check's own switch
         q = {n: qq for n, _, qq in variants(final.protocol, 1e-5)}[k]
         assert lo < switch_of(q) <= hi
-    assert {c.setting for c in v.checks} == {"push", "rate", "imperfection"}
+    assert {c.setting for c in v.checks} == {"push", "rate", "imperfection", JOINT}
     # err: half-width + the largest distance to a checked setting's D* (at least the half-width)
     assert v.err == pytest.approx(0.5 * (final.hi - final.lo) + final.hidden())
     assert v.err >= final.hi - final.lo
@@ -103,6 +110,47 @@ def test_a_switch_that_moves_with_the_push_for_good_is_reported_as_such():
     assert v.err > 4e-3  # the spread of the trend, not a bracket half-width
     pushes = [lv.protocol.push for lv in v.levels]
     assert pushes == sorted(pushes, reverse=True) and pushes[-1] < pushes[0] / 100
+
+
+def _order_of_limits(p, bias=1e-4):
+    """A switch whose rate effect is small (0.02 x rate_factor) and whose imperfection biases it
+    more the slower the run (bias x (imperfection / 1e-4) x (3.125e-4 / rate_factor)^2), as at
+    N = 62 (0.025, 0.03): at a fixed imperfection, rate -> 0 runs away from the model's limit
+    0.079 (imperfection -> 0 with the rate)."""
+    return (0.079 + 2.0 * p.push + 0.02 * p.rate_factor
+            + bias * (p.imperfection / 1e-4) * (3.125e-4 / p.rate_factor) ** 2)
+
+
+def test_a_rate_flip_that_is_the_imperfections_bias_is_explained_by_moving_both():
+    search, run, _ = harness(_order_of_limits)
+    v = converge(search, run, Protocol(push=3e-6, rate_factor=0.08), 0.0805, 0.03, check_strain=1e-5)
+    assert v.status == "converged"
+    last = v.final
+    # the last settings' rate check moved D* beyond the probe (the bias at rate / 4 is 16x), and
+    # both ends held with the imperfection / 10 as well: not refined, the flip explained
+    assert last.big("rate") and last.explained == ["rate"]
+    joint = [c for c in last.checks if c.setting == JOINT]
+    assert len(joint) == 2 and all(c.held for c in joint) and joint[0].value == pytest.approx(1e-5)
+    # the earlier levels' rate flips were the rate's own: the joint check flipped there too
+    assert all(not lv.explained for lv in v.levels[:-1])
+    assert any(not c.held for lv in v.levels[:-1] for c in lv.checks if c.setting == JOINT)
+    # the result lies within its err of the limit (and err below tol)
+    assert v.err < 1e-4
+    assert abs(last.dstar - 0.079) <= v.err
+    assert "both ends held" in v.note
+
+
+def test_without_the_joint_check_that_bias_would_never_converge():
+    """The same switch, refined by the rate alone (the joint check's runs answered as the rate
+    check's): the bias grows 16x per level and the search runs out of settings."""
+    search, run, _ = harness(_order_of_limits)
+
+    def run_rate_only(jobs):  # the joint check sees the imperfection the rate check had
+        return run([(q.replace(imperfection=1e-4) if q.imperfection == 1e-5 else q, D) for q, D in jobs])
+
+    v = converge(search, run_rate_only, Protocol(push=3e-6, rate_factor=0.08), 0.0805, 0.03, check_strain=1e-5)
+    assert v.status == "not-converged" and len(v.levels) == 5
+    assert v.final.big("rate") and v.final.shift("rate") > 0  # the bias, up, beyond the probe
 
 
 def test_a_symmetric_run_is_caught_by_the_imperfection_check():

@@ -63,8 +63,8 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
     of the converged reference (also for the pairs at t + T = 0.15, which are not behind the
     table: lambda hardly moves with t + T at fixed T/t); between rows the spread widens with the
     change of lambda across the interval (N = 62, T/t 1.5 to 2, a step of 3.4%); outside the
-    table it falls back to lambda_N with a 3% spread (N = 4, T/t = 1.2: the table starts at
-    1.25, and that guess is 6.7% off; the search brackets outward from it)."""
+    table it falls back to lambda_N with a 3% spread (T/t = 40; the search brackets outward
+    from it).  Every pair with a reference is a row of its N's table."""
     import csv
     import json
     from pathlib import Path
@@ -87,7 +87,7 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
         assert spread == SPREAD_MIN  # a row of the table
         assert abs(g / float(r["ref_dstar"]) - 1.0) < spread, (N, t, T)
         inside += 1
-    assert inside >= 35 and outside <= 1
+    assert inside >= 39 and outside == 0
     g, spread = first_guess(0.02, 0.035, 62)  # T/t = 1.75, between the rows 1.5 and 2
     assert 0.01 < spread <= 0.03 and 1.4731 * 0.055 < g < 1.5239 * 0.055
     assert first_guess(0.005, 0.2, 4)[1] == 0.03  # T/t = 40: beyond the table

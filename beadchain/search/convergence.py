@@ -30,6 +30,20 @@ If an end changes outcome, the settings are refined and the search continues the
 - ``window`` flipped: the rate after contact from first contact (no ``slow_from``);
 - ``early`` flipped: runs in full.
 
+A rate check that moves D* beyond the probe in dynamics (with an imperfection) is asked once
+more whether the move is the rate's: both ends are run at the check's rate with the
+imperfection / 10 as well (``rate+imperfection``, one round).  At a fixed imperfection, rate -> 0
+tends to the quasi-static D* *of that imperfection*, whose bias grows as the passage slows;
+the model's D* is that of a vanishing one, so both limits are taken together.  If both ends
+keep their outcomes with rate / 4 and imperfection / 10 moved together, the rate check's flip
+is the imperfection's bias, not the rate's: it is not refined, and the joint check's D*, inside
+the bracket, counts in ``err`` like a held check's.  If the flipped end holds but the other end
+flips under the joint move, both are refined together; if the flipped end flips again, the rate
+alone is refined (as without this check).  Measured at N = 62 (0.025, 0.03), T/t = 1.2: at
+rate_factor 0.0003125 and imperfection 1e-4 the rate check (7.8e-5) turned the thick end
+D = 0.0789919 thin, and at that rate with imperfection 1e-5 or 1e-6 it stays thick (its snapping
+strain equal at both to 1e-9); refining the rate alone there never converged.
+
 Where the rate is refined in dynamics, the refined search runs the approach rate on after
 contact up to ``slow_from``, set from the rate check's runs (which ran at the refined rate, in
 full): SLOW_WINDOW of the way from their contact strain to their earliest snap
@@ -106,6 +120,9 @@ class Check:
 
     def to_dict(self) -> dict:
         return dict(asdict(self), held=self.held)
+
+
+JOINT = "rate+imperfection"  # the rate check's settings with the imperfection / 10 too (value: that imperfection)
 
 
 def _rate_value(p: Protocol) -> Tuple[str, float]:
@@ -220,6 +237,10 @@ class Level:
     shifted: Dict[str, Tuple[Optional[float], Optional[float]]] = field(default_factory=dict)
     # the search at these settings found no single thick -> thin switch (lo, hi are NaN): why
     unclean: Optional[str] = None
+    # flipped checks whose flip the joint check explained (both ends held under it): 'rate'
+    explained: List[str] = field(default_factory=list)
+    # the joint check held where the rate check flipped, not at the other end: refine both
+    joint: bool = False
 
     @property
     def dstar(self) -> float:
@@ -247,6 +268,8 @@ class Level:
         the probe's bracket for one whose end flipped."""
         out = 0.5 * (self.hi - self.lo)
         for name, (lo, hi) in self.shifted.items():
+            if name in self.explained:  # the joint check held at both ends: its D* is in the bracket
+                continue
             if lo is None or hi is None:
                 return math.inf
             out = max(out, abs(lo - self.dstar), abs(hi - self.dstar))
@@ -258,7 +281,8 @@ class Level:
                         unclean=self.unclean)
         return dict(protocol=asdict(self.protocol), lo=self.lo, hi=self.hi, dstar=self.dstar, flipped=self.flipped,
                     shifts={k: dict(lo=v[0], hi=v[1], shift=self.shift(k), beyond_tol=self.big(k))
-                            for k, v in self.shifted.items()})
+                            for k, v in self.shifted.items()},
+                    explained_by_joint_check=list(self.explained), joint_refined=self.joint)
 
 
 @dataclass
@@ -357,11 +381,30 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                     lv.shifted[name] = (hi, P) if r["outcome"] == "thin" else (P, None)
                 else:  # D*_q below lo: bracketed by (P, lo) if P is thick
                     lv.shifted[name] = (P, lo) if r["outcome"] == "thick" else (None, P)
-        big = [name for name in lv.flipped if lv.big(name)]
+        # a rate check that moved D* beyond the probe: both ends again at its rate with the
+        # imperfection / 10 as well (one round): is the flip the rate's or the imperfection's bias?
+        joint = None
+        if "rate" in lv.shifted and lv.big("rate") and p.protocol == "dynamic" and p.imperfection > 0:
+            joint = {name: q for name, _, q in checked}["rate"].replace(imperfection=p.imperfection / IMPERFECTION_FACTOR)
+            ends = {lo: "thick", hi: "thin"}
+            if progress is not None:
+                progress(dict(phase=f"check of {JOINT}", level=level, lo=lo, hi=hi, runs=2))
+            for D, r in zip(ends, run([(joint, D) for D in ends])):
+                known.setdefault(JOINT, {})[float(D)] = r
+                lv.checks.append(Check(JOINT, float(joint.imperfection), float(D), ends[D], r["outcome"], level))
+            held = {D: known[JOINT][D]["outcome"] == ends[D] for D in ends}
+            if all(held.values()):
+                lv.explained.append("rate")  # the rate check's flip is the imperfection's bias
+            elif all(held[D] for D in ends if known["rate"][D]["outcome"] != ends[D]):
+                lv.joint = True  # the end the rate turned holds with both moved, the other does not
+        big = [name for name in lv.flipped if name in lv.shifted and lv.big(name) and name not in lv.explained]
         if not big:
             err = 0.5 * w + lv.hidden()
-            measured = "; ".join(f"{k} moved D* by {lv.shift(k):+.1e} (bracket [{lv.shifted[k][0]:.6g}, "
-                                 f"{lv.shifted[k][1]:.6g}])" for k in lv.shifted) or "no end flipped"
+            measured = "; ".join(
+                (f"{k} flipped an end, but with the imperfection / {IMPERFECTION_FACTOR:g} as well both ends held "
+                 f"(the imperfection's bias at the slower rate, not the rate's)") if k in lv.explained else
+                (f"{k} moved D* by {lv.shift(k):+.1e} (bracket [{lv.shifted[k][0]:.6g}, {lv.shifted[k][1]:.6g}])")
+                for k in lv.shifted) or "no end flipped"
             return Verdict("converged", levels, err,
                            f"bracket half-width {0.5 * w:.1e} + largest distance to a checked setting's D* "
                            f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
@@ -371,6 +414,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                            + (", the thin end in full (no early decision)" if p.decide_early else "")
                            + ", measured on this case")
         q = refine(p, big, check_strain)
+        if lv.joint:  # the joint move, not the rate's alone, is what moved an end: both are refined
+            q = q.replace(imperfection=q.imperfection / IMPERFECTION_FACTOR)
         if (N >= WINDOW_MIN_N and q.protocol == "dynamic" and q.two_rates and _rate_value(q) != _rate_value(p)
                 and "window" not in big):
             # the rate was refined: the approach rate goes on after contact up to a strain set
@@ -378,7 +423,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             # at this level's (a faster rate snaps later); these runs are known (no new run)
             q = q.replace(slow_from=slow_from(list(known["rate"].values()) + run([(p, lo), (p, hi)]), p.slow_from))
         # the refined settings' runs are known where they equal one check's settings
-        match = [name for name, _, qq in checked if qq == q]
+        match = [name for name, _, qq in checked + [(JOINT, None, joint)] if qq == q and name in known]
         seed = dict(known[match[0]]) if match else {}
         guess = lv.dstar + max((lv.shift(k) for k in big), key=abs)  # at or beyond the probe
         spread = min(0.1, max(4.0 * w / guess, 2e-3))
