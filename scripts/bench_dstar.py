@@ -5,7 +5,7 @@
     python scripts/bench_dstar.py --pairs-from data/results/regimes.csv --N 2   # the regime set
 
 Writes bench_dstar.csv, bench_dstar.md and bench_dstar.png into --out, and prints the
-table; bench_dstar.jsonl holds each case's final bracket and settings (for scripts/dt_check.py).  Every search runs with the default protocol (verified, as always) and fresh
+table; bench_dstar.jsonl holds each case's final bracket and settings (for scripts/dt_check.py), and the last repeat's levels, checks and runs.  Every search runs with the default protocol (verified, as always) and fresh
 caches, --repeat times, one after the other in one process, and the median wall time is
 reported, with the machine's core count.  A (N, t, T) is written to bench_dstar.csv as soon
 as its repeats are done, and one already there is not measured again: an interrupted
@@ -133,7 +133,8 @@ def main():
             for mode, _ in modes:
                 res = last[mode]
                 fh.write(json.dumps(dict(N=N, t=t, T=T, mode=mode, dstar=res.dstar, lo=res.lo, hi=res.hi, err=res.err,
-                                         status=res.status, protocol=res.protocol)) + "\n")
+                                         status=res.status, protocol=res.protocol, wall_s=res.wall_s,
+                                         levels=res.levels, checks=res.checks, runs=res.runs)) + "\n")
         append_rows(csv_path, FIELDS, new)
         rows.extend(new)
     rows.sort(key=lambda r: (r["N"], r["T"] / r["t"], r["t"] + r["T"], r["mode"]))

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from beadchain.search.convergence import JOINT, converge, refine, variants
+from beadchain.search.convergence import JOINT, MAX_LEVELS, converge, refine, variants
 from beadchain.model.scene import DEFAULT_IMPERFECTION, Protocol
 from beadchain.search.bisect import Searcher
 
@@ -149,7 +149,7 @@ def test_without_the_joint_check_that_bias_would_never_converge():
         return run([(q.replace(imperfection=1e-4) if q.imperfection == 1e-5 else q, D) for q, D in jobs])
 
     v = converge(search, run_rate_only, Protocol(push=3e-6, rate_factor=0.08), 0.0805, 0.03, check_strain=1e-5)
-    assert v.status == "not-converged" and len(v.levels) == 5
+    assert v.status == "not-converged" and len(v.levels) == MAX_LEVELS
     assert v.final.big("rate") and v.final.shift("rate") > 0  # the bias, up, beyond the probe
 
 

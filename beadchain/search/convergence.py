@@ -39,10 +39,11 @@ keep their outcomes with rate / 4 and imperfection / 10 moved together, the rate
 is the imperfection's bias, not the rate's: it is not refined, and the joint check's D*, inside
 the bracket, counts in ``err`` like a held check's.  If the flipped end holds but the other end
 flips under the joint move, both are refined together; if the flipped end flips again, the rate
-alone is refined (as without this check).  Measured at N = 62 (0.025, 0.03), T/t = 1.2: at
-rate_factor 0.0003125 and imperfection 1e-4 the rate check (7.8e-5) turned the thick end
-D = 0.0789919 thin, and at that rate with imperfection 1e-5 or 1e-6 it stays thick (its snapping
-strain equal at both to 1e-9); refining the rate alone there never converged.
+alone is refined (as without this check).  The bias is real: at N = 62 (0.025, 0.03), T/t =
+1.2, rate_factor 0.0003125 and imperfection 1e-4, the rate check (7.8e-5) turned the thick end
+D = 0.0789919 thin, and at that rate with imperfection 1e-5 or 1e-6 it stays thick (its
+snapping strain equal at both to 1e-9).  But in the regime benchmark (N = 4 and 62) the joint
+check explained no flip: wherever it ran, the end the rate turned turned with it.
 
 Where the rate is refined in dynamics, the refined search runs the approach rate on after
 contact up to ``slow_from``, set from the rate check's runs (which ran at the refined rate, in
