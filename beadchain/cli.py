@@ -207,7 +207,10 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
     the push / 10, the rate / 4 (quasi-static: the strain step / 4) and the antisymmetric
     imperfection / 10: MODEL.md's D* is the limit of all three.  Where an end flips, the
     shift is measured and, if it exceeds --tol / 2, the settings are refined and the search
-    goes on.  The error is built from these checks (below --tol when converged).  A switch
+    goes on (where the rate / 4 moved D* that far, both ends are also run at that rate with
+    the imperfection / 10: if they hold, the flip was the imperfection's bias at the slower
+    rate, and the rate is not refined).  The error is built from these checks (below --tol
+    when converged).  A switch
     that keeps moving with the push is
     reported as push-dependent; cases without a clean thick->thin switch are errors, never
     turned into a number.
