@@ -87,7 +87,7 @@ CHECKS = ("push", "rate", "imperfection", "window", "early")
 PUSH_FACTOR = 10.0
 RATE_FACTOR = 4.0
 IMPERFECTION_FACTOR = 10.0
-MAX_LEVELS = 5  # settings tried at most: the first and four refinements
+MAX_LEVELS = 6  # settings tried at most: the first and five refinements (N = 62 (0.025, 0.03) converges at the sixth)
 PUSH_DEPENDENT_AFTER = 2  # push refinements after which a switch that still moves with it is push-dependent
 # a flipped check is accepted if its D* lies within PROBE x tol of the mid-point; the bracket's
 # half-width is below tol / 2, so a converged D*'s err (half-width + that distance) is below tol
