@@ -97,8 +97,9 @@ def main():
                 elif args.beyond_final:
                     push, rate_factor = float(row["final_push"]), float(row["final_rate_factor"])
                     beyond = reference_protocol((push, rate_factor))
-                    if (push, rate_factor) == (p0.push, p0.rate_factor) or row.get("ref_push") not in (None, "") and \
-                            (float(row["ref_push"]), float(row["ref_rate_factor"])) == (beyond.push, beyond.rate_factor):
+                    if (push, rate_factor) == (p0.push, p0.rate_factor) or (
+                            row.get("ref_push") not in (None, "")
+                            and (float(row["ref_push"]), float(row["ref_rate_factor"])) == (beyond.push, beyond.rate_factor)):
                         continue  # the default did not refine (the standard reference is beyond it), or done
                     start = (push, rate_factor)
                 if start is not None:

@@ -386,7 +386,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         # imperfection / 10 as well (one round): is the flip the rate's or the imperfection's bias?
         joint = None
         if "rate" in lv.shifted and lv.big("rate") and p.protocol == "dynamic" and p.imperfection > 0:
-            joint = {name: q for name, _, q in checked}["rate"].replace(imperfection=p.imperfection / IMPERFECTION_FACTOR)
+            joint = _moved({name: q for name, _, q in checked}["rate"], "imperfection", check_strain)
             ends = {lo: "thick", hi: "thin"}
             if progress is not None:
                 progress(dict(phase=f"check of {JOINT}", level=level, lo=lo, hi=hi, runs=2))
@@ -416,7 +416,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                            + ", measured on this case")
         q = refine(p, big, check_strain)
         if lv.joint:  # the joint move, not the rate's alone, is what moved an end: both are refined
-            q = q.replace(imperfection=q.imperfection / IMPERFECTION_FACTOR)
+            q = _moved(q, "imperfection", check_strain)
         if (N >= WINDOW_MIN_N and q.protocol == "dynamic" and q.two_rates and _rate_value(q) != _rate_value(p)
                 and "window" not in big):
             # the rate was refined: the approach rate goes on after contact up to a strain set
