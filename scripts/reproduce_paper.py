@@ -95,6 +95,62 @@ def seed_from_regimes(out: Path, tol: float):
     return added
 
 
+def _end_runs(rec: dict) -> tuple:
+    """The runs at a search record's bracket ends at its final settings: (lo run, hi run)."""
+    if "lo_run" in rec and "hi_run" in rec:
+        return rec["lo_run"], rec["hi_run"]
+    p = rec["protocol"]
+    same = [r for r in rec.get("runs", []) if r.get("push") == p["push"] and r.get("rate_factor") == p["rate_factor"]
+            and r.get("imperfection") == p["imperfection"] and r.get("rate") == p.get("rate")]
+    pick = lambda D: next((r for r in same if r["D"] == D), {})  # noqa: E731
+    return pick(rec["lo"]), pick(rec["hi"])
+
+
+def seed_from_searches(out: Path, tol: float, files) -> list:
+    """Put the D* of finished default searches (a bench_dstar.jsonl of scripts/bench_dstar.py, or
+    a `beadchain dstar --json` file) into the database for the sweep's N = 62 pairs they hold,
+    so the sweep does not search them again.  Only searches at this tol and the default
+    settings, that converged; the rows say where they came from in their message."""
+    from dataclasses import asdict
+
+    import beadchain as bc
+    from beadchain.search.dstar import CLEAN_MARGIN
+    from beadchain.study.sweep import connect, task_key, write_row
+
+    wanted = set(_pairs("paper_n62.csv"))
+    p0 = bc.Protocol()
+    conn = connect(out / "results.sqlite")
+    added = []
+    try:
+        for f in files:
+            path = Path(f)
+            text = path.read_text()
+            recs = [json.loads(text)] if path.suffix == ".json" else [json.loads(x) for x in text.splitlines() if x.strip()]
+            for rec in recs:
+                t, T, N = float(rec["t"]), float(rec["T"]), int(rec["N"])
+                if N != 62 or (t, T) not in wanted or rec.get("status") != "converged" or rec.get("mode", "early") != "early":
+                    continue
+                lo_run, hi_run = _end_runs(rec)
+                eb = bc.theory.buckling_strain(T, N)
+                ec = [lo_run.get("eps_contact"), hi_run.get("eps_contact")]
+                row = dict(task_key=task_key(t, T, N, 1e4, tol, p0), t=t, T=T, N=N, Ec=1e4, tol=tol,
+                           protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
+                           message=f"seeded from {path.parent.name}/{path.name} (the same verified defaults, "
+                                   "searched with 2 workers)",
+                           dstar=float(rec["dstar"]), lo=float(rec["lo"]), hi=float(rec["hi"]), err=float(rec["err"]),
+                           outcome_lo="thick", outcome_hi="thin",
+                           eps_contact_lo=ec[0], eps_contact_hi=ec[1],
+                           eps_snap_lo=lo_run.get("eps_snap"), eps_snap_hi=hi_run.get("eps_snap"), eps_b_thick=eb,
+                           clean=int(all(e is not None and e > CLEAN_MARGIN * eb for e in ec)),
+                           runs=len(rec.get("runs", [])), wall_s=float(rec["wall_s"]),
+                           final_protocol=json.dumps(rec["protocol"], sort_keys=True))
+                if write_row(conn, row):
+                    added.append((t, T))
+    finally:
+        conn.close()
+    return added
+
+
 def _rows(out: Path, Ns, pairs=None):
     from beadchain.study.sweep import read_rows
 
@@ -271,6 +327,9 @@ def main():
     ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
     ap.add_argument("--seed-regimes", action="store_true",
                     help="Take the N = 62 D* that data/results/regimes.csv holds for sweep pairs instead of searching them again.")
+    ap.add_argument("--seed-search", action="append", default=[], metavar="FILE",
+                    help="Take the N = 62 D* of finished default searches (a bench_dstar.jsonl, or a `beadchain dstar "
+                         "--json` file) for sweep pairs instead of searching them again (repeat).")
     ap.add_argument("--stage", action="append", choices=["sweep", "shapes"], default=None,
                     help="Compute only these stages (repeat); the reports are always written. [default: both]")
     args = ap.parse_args()
@@ -280,6 +339,8 @@ def main():
     walls = {}
     if args.seed_regimes:
         print("seeded from regimes.csv:", seed_from_regimes(out, args.tol))
+    if args.seed_search:
+        print("seeded from searches:", seed_from_searches(out, args.tol, args.seed_search))
     t0 = time.perf_counter()
     stages = set() if args.report_only else set(args.stage or ["sweep", "shapes"])
     if "sweep" in stages:
@@ -308,7 +369,8 @@ def main():
         sel = [r for r in all_rows if r["N"] == N]
         seeded = [r for r in sel if (r.get("message") or "").startswith("seeded")]
         multi = [r for r in sel if (r.get("message") or "").startswith("searched with")]
-        notes = ([f"{len(seeded)} seeded from regimes.csv, 2 workers each, {sum(r['wall_s'] for r in seeded):.0f} s"]
+        sources = sorted({r["message"].split(" (")[0][len("seeded from "):] for r in seeded})
+        notes = ([f"{len(seeded)} seeded from {', '.join(sources)}, 2 workers each, {sum(r['wall_s'] for r in seeded):.0f} s"]
                  if seeded else []) + [f"{r['t']:g}, {r['T']:g}: {r['message']}, {r['wall_s']:.0f} s" for r in multi]
         note = f" ({'; '.join(notes)})" if notes else ""
         rep.append(f"| D* searches, N = {N} | {len(sel)}{note} | {sum(r['wall_s'] or 0.0 for r in sel):.0f} |")

@@ -86,3 +86,25 @@ def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
         # contact before the thick beam buckles: contact pushes it over (MODEL.md: rate-sensitive);
         # quasi-statically at once, dynamically a little later
         assert qs.eps_contact <= qs.eps_snap <= dyn.eps_snap
+
+
+@pytest.mark.parametrize("N,D,side", [(2, 0.0723, "thick"), (2, 0.0725, "thin"), (4, 0.0755, "thick"), (4, 0.0758, "thin")])
+def test_check_floor_only_observes(monkeypatch, N, D, side):
+    """The checks (samples, outcome halts) look at the run and change nothing in it: with the
+    floor on the steps between them at 100 and at numerics.MIN_CHECK_STEPS (400), a run on
+    either side of D* at (0.015, 0.045) ends the same way, first touches at the same strain (to
+    round-off: the strain variable sums LAMMPS's `time` over differently cut runs) and snaps
+    at the same strain to within one sample of the coarser checks."""
+    from beadchain.engine import numerics
+
+    assert numerics.MIN_CHECK_STEPS == 400
+    scene = bc.Scene(0.015, 0.045, N, D, protocol=bc.Protocol(decide_early=False))
+    coarse = bc.run(scene)
+    monkeypatch.setattr(numerics, "MIN_CHECK_STEPS", 100)
+    fine = bc.run(scene)
+    assert coarse.numerics["check_every_after"] == 400 > fine.numerics["check_every_after"]
+    assert coarse.outcome == fine.outcome == side  # D* = 0.07240 (N = 2), 0.07563 (N = 4)
+    assert coarse.eps_contact == pytest.approx(fine.eps_contact, rel=1e-12)
+    n = coarse.numerics
+    assert abs(coarse.eps_snap - fine.eps_snap) <= n["rate"] * n["dt"] * n["check_every_after"]
+    assert len(coarse.series) < len(fine.series)

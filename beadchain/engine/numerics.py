@@ -53,7 +53,11 @@ class Numerics:
                 f"expected snap, about {self.est_seconds:.3g} s on one core")
 
 
-MIN_CHECK_STEPS = 100
+# a check (fix print of a sample, fix halt on the outcome and on a blow-up) parses the input's nested
+# outcome variables: about 170 us at N = 2 and 4, some 100 MD steps of a small chain.  A floor of 400
+# steps keeps checks to about a fifth of a small chain's run time (scripts/bench_check_interval.py:
+# outcome and eps_c unchanged, runs 0.55x the time at N = 2); the checks only look at the run
+MIN_CHECK_STEPS = 400
 MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters overflow its inputs
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
@@ -99,8 +103,7 @@ def resolve(scene: Scene) -> Numerics:
 
     eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
     check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
-    # a check evaluates the contact count and the outcome variables (about 10 us): at least
-    # MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
+    # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
     def checks(r):
         every = max(1, int(round(check_strain / (r * dt))))
         return max(MIN_CHECK_STEPS, every) if p.check_strain is None else every
