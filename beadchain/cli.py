@@ -51,7 +51,7 @@ def scene_options(with_D: bool = True):
             click.option("--dt-factor", type=float, default=Protocol.dt_factor, show_default=True, help="Timestep as a fraction of the stable limit 2/omega_max of the stiffest mode, in (0, 1]."),
             click.option("--eps-max", type=float, default=None, help="Largest strain before a run ends as no-contact/unresolved. [default: max(0.05, 3 xi_N (t+T)^2)]"),
             click.option("--push", type=float, default=Protocol.push, show_default=True, help="Lateral push on each beam toward the other until first contact: the mean deflection it gives the unstrained beam, in units of that beam's thickness."),
-            click.option("--check-strain", type=float, default=None, help="Strain between checks of contact and outcome. [default: eps_b(thin)/200]"),
+            click.option("--check-strain", type=float, default=None, help="Strain between checks of the outcome (first contact is looked for at every MD step). [default: eps_b(thin)/200, in dynamics at least 400 MD steps]"),
             click.option("--max-steps", type=int, default=None, help="Step budget per run. [default: what eps-max needs, +10%]"),
             click.option("--wall-limit", type=float, default=Protocol.wall_limit, show_default=True, help="Wall-time budget per run, in seconds."),
             click.option("--force-tol", type=float, default=Protocol.force_tol, show_default=True, help="Quasi-static only: stop a minimisation below this force 2-norm, in units of the push on one thin node."),

@@ -71,8 +71,10 @@ class Protocol:
               its free nodes, given as the mean deflection it alone gives the
               unstrained beam, in units of that beam's thickness tau.  Removed at
               first contact.
-    check_strain  strain between two checks of contact and outcome (and
-              between two recorded samples).  Default: eps_b(thin)/200.
+    check_strain  strain between two checks of the outcome (and between two recorded
+              samples); first contact is looked for at every MD step.  Default:
+              eps_b(thin)/200, and in dynamics at least 400 MD steps (a check costs about
+              100 steps of a small chain; numerics.MIN_CHECK_STEPS).
     max_steps  step budget of the run (default: what eps_max needs, plus 10%).
     wall_limit wall-time budget of the run, in seconds.
     protocol  'dynamic' (damped molecular dynamics) or 'quasistatic'.
