@@ -44,12 +44,31 @@ def test_mdanalysis_positions_are_lammps_positions(thin_run):
     assert list(ids) == list(range(1, len(ids) + 1))
 
 
-def test_outcome_from_trajectory_equals_run(thin_run):
-    res, path = thin_run
+@pytest.fixture(scope="module")
+def thin_run_on_checks(tmp_path_factory):
+    """The run of ``thin_run`` with a frame at every check (the dump's default frames are finer)."""
+    from beadchain.engine.numerics import resolve
+
+    scene = bc.Scene(0.026, 0.072, 4, 0.14)
+    path = tmp_path_factory.mktemp("traj") / "run.lammpstrj"
+    res = bc.run(scene, dump={"path": str(path), "every": resolve(scene).check_every})
+    return res, path
+
+
+def test_outcome_from_trajectory_equals_run(thin_run_on_checks, thin_run):
+    # frames at the checks: the trajectory's samples are the series', so eps_s is the same number
+    res, path = thin_run_on_checks
     d = Trajectory(path).derive()
     assert d["outcome"] == res.outcome == "thin"
     assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-9)
     assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-6)
+    # the default frames (finer than the checks): the same outcome and contact, eps_s within a sample
+    res, path = thin_run
+    d = Trajectory(path).derive()
+    n = res.numerics
+    assert d["outcome"] == res.outcome == "thin"
+    assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-9)
+    assert abs(d["eps_snap"] - res.eps_snap) < n["rate"] * n["dt"] * n["check_every_after"]
 
 
 def test_snap_shape_and_pandey(thin_run):
@@ -125,7 +144,7 @@ def test_animation_has_labelled_axes_and_holds_the_clamps(thin_run, tmp_path, mo
 
 def test_a_dump_ends_on_the_state_the_run_was_decided_on(tmp_path):
     # after contact the run halts on its checks (every check_every_after steps), which are not
-    # frames of the dump (every check_every steps) at this rate: the last state is appended
+    # frames of the dump (every frame_every steps) at this rate: the last state is appended
     p = bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08)
     path = tmp_path / "lo.lammpstrj"
     res = bc.run(bc.Scene(0.02, 0.03, 4, 0.05986191, protocol=p), dump={"path": str(path)})
@@ -137,6 +156,11 @@ def test_a_dump_ends_on_the_state_the_run_was_decided_on(tmp_path):
     assert traj.eps[-1] == pytest.approx(res.series[-1, 0], rel=1e-12)
     assert int(traj.series()[-1, 4]) in (1, 2) and d["frame_decided"] <= len(traj.eps) - 1
     assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-3)
+    # the frames keep the check strain's spacing (down to 100 steps), finer than the checks (>= 400)
+    import json
+
+    n = res.numerics
+    assert json.loads((tmp_path / "lo.lammpstrj.json").read_text())["every"] == n["frame_every"] < n["check_every"]
     shape = traj.snap_shape()
     assert shape["thick"]["shape"] == "asymmetric" and shape["thin"]["shape"] == "symmetric"
 
@@ -148,7 +172,9 @@ def test_a_dump_with_the_slow_rate_from_slow_from_maps_its_frames_to_strain(tmp_
 
     s = bc.Scene(0.026, 0.072, 2, 0.14, protocol=bc.Protocol(rate_factor=0.02, approach_rate_factor=0.08, slow_from=0.0125))
     path = tmp_path / "w.lammpstrj"
-    res = bc.run(s, dump={"path": str(path)})
+    from beadchain.engine.numerics import resolve
+
+    res = bc.run(s, dump={"path": str(path), "every": resolve(s).check_every})  # frames at the checks
     pieces = json.loads((tmp_path / "w.lammpstrj.json").read_text())["strain"]
     assert len(pieces) == 2 and pieces[1][1] == pytest.approx(0.0125, abs=2 * pieces[0][2])
     assert pieces[1][2] == pytest.approx(pieces[0][2] / 4, rel=1e-12)

@@ -55,7 +55,7 @@ class DynamicDriver(Driver):
         self.dump_path = None if dump is None else dump.path
         spec = None
         if dump is not None:
-            self.dump_every = dump.every or num.check_every
+            self.dump_every = dump.every or num.frame_every
             spec = {"path": str(dump.path), "every": self.dump_every}
         self.paths = write_inputs(scene, self.folder, standalone=False, dump=spec, numerics=num, start=start)
         self.max_steps = num.max_steps

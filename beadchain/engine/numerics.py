@@ -30,6 +30,7 @@ class Numerics:
     check_strain: float
     check_every: int  # steps between checks before contact (at approach_rate)
     check_every_after: int  # after contact (at rate)
+    frame_every: int  # steps between the frames of a requested dump (at approach_rate), by default
     max_steps: int
     wall_limit: float
     ke_max: float
@@ -58,6 +59,9 @@ class Numerics:
 # steps keeps checks to about a fifth of a small chain's run time (scripts/bench_check_interval.py:
 # outcome and eps_c unchanged, runs 0.55x the time at N = 2); the checks only look at the run
 MIN_CHECK_STEPS = 400
+# a dump's frames (beadchain inspect, the snap shapes) keep the check strain's spacing down to
+# 100 steps: a snap lasts a few hundred steps of an N = 4 chain, and a frame costs no check
+MIN_FRAME_STEPS = 100
 MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters overflow its inputs
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
@@ -104,9 +108,9 @@ def resolve(scene: Scene) -> Numerics:
     eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
     check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
     # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
-    def checks(r):
+    def checks(r, floor=MIN_CHECK_STEPS):
         every = max(1, int(round(check_strain / (r * dt))))
-        return max(MIN_CHECK_STEPS, every) if p.check_strain is None else every
+        return max(floor, every) if p.check_strain is None else every
 
     check_every, check_every_after = checks(approach_rate), checks(rate)
     steps_needed = eps_max / (min(rate, approach_rate) * dt)
@@ -136,6 +140,7 @@ def resolve(scene: Scene) -> Numerics:
         check_strain=check_strain,
         check_every=check_every,
         check_every_after=check_every_after,
+        frame_every=checks(approach_rate, MIN_FRAME_STEPS),
         max_steps=max_steps,
         wall_limit=p.wall_limit,
         ke_max=ke_max,
