@@ -56,11 +56,12 @@ class Numerics:
 
 # a check (fix print of a sample, fix halt on the outcome and on a blow-up) parses the input's nested
 # outcome variables: about 170 us at N = 2 and 4, some 100 MD steps of a small chain.  A floor of 400
-# steps keeps checks to about a fifth of a small chain's run time (scripts/bench_check_interval.py:
-# outcome and eps_c unchanged, runs 0.55x the time at N = 2); the checks only look at the run
+# steps keeps them a small part of a small chain's run time (scripts/bench_check_interval.py: the
+# same outcomes and eps_c, median run time 0.68x at N = 2, 0.80x at N = 4, 1.01x at N = 62); the
+# checks only look at the run
 MIN_CHECK_STEPS = 400
-# a dump's frames (beadchain inspect, the snap shapes) keep the check strain's spacing down to
-# 100 steps: a snap lasts a few hundred steps of an N = 4 chain, and a frame costs no check
+# a dump's frames (beadchain inspect, the snap shapes) keep the spacing the checks had before that
+# floor (the check strain, down to 100 steps), so a trajectory resolves a snap as it did
 MIN_FRAME_STEPS = 100
 MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters overflow its inputs
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
