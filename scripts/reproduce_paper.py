@@ -59,6 +59,33 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N, search_workers: in
     return run_sweep(unique, out / "results.sqlite", workers=workers, search_workers=search_workers)
 
 
+def _write_seeded(out: Path, tol: float, seeds) -> list:
+    """Write finished N = 62 searches of the sweep's pairs into the database as the default
+    task's rows: ``seeds`` gives (t, T, fields) with the row's own fields (message, dstar, lo,
+    hi, err, ...); the (t, T) of the rows added are returned."""
+    from dataclasses import asdict
+
+    import beadchain as bc
+    from beadchain.study.sweep import connect, task_key, write_row
+
+    wanted = set(_pairs("paper_n62.csv"))
+    p0 = bc.Protocol()
+    conn = connect(out / "results.sqlite")
+    added = []
+    try:
+        for t, T, fields in seeds:
+            if (t, T) not in wanted:
+                continue
+            row = dict(task_key=task_key(t, T, 62, 1e4, tol, p0), t=t, T=T, N=62, Ec=1e4, tol=tol,
+                       protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
+                       outcome_lo="thick", outcome_hi="thin", **fields)
+            if write_row(conn, row):
+                added.append((t, T))
+    finally:
+        conn.close()
+    return added
+
+
 def seed_from_regimes(out: Path, tol: float):
     """Put the regime table's default D* (data/results/regimes.csv: the same verified defaults,
     made by scripts/regimes.py) into the database for the sweep's N = 62 pairs it holds, so the
@@ -66,33 +93,24 @@ def seed_from_regimes(out: Path, tol: float):
     from dataclasses import asdict
 
     import beadchain as bc
-    from beadchain.study.sweep import connect, task_key, write_row
 
-    wanted = set(_pairs("paper_n62.csv"))
-    conn = connect(out / "results.sqlite")
-    added = []
-    try:
+    def seeds():
+        p0 = bc.Protocol()
         with open(HERE / "data" / "results" / "regimes.csv", newline="") as fh:
             for r in csv.DictReader(fh):
-                t, T, N = float(r["t"]), float(r["T"]), int(r["N"])
-                if N != 62 or (t, T) not in wanted or r["status"] != "converged":
+                if int(r["N"]) != 62 or r["status"] != "converged":
                     continue
-                p0 = bc.Protocol()
                 final = dict(asdict(p0), decide_early=True, push=float(r["final_push"]),
                              rate_factor=float(r["final_rate_factor"]))
                 if final["rate_factor"] != p0.rate_factor:  # refined: the approach is kept at the default rate
                     final["approach_rate_factor"] = p0.rate_factor
-                row = dict(task_key=task_key(t, T, N, 1e4, tol, p0), t=t, T=T, N=N, Ec=1e4, tol=tol,
-                           protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
-                           message="seeded from data/results/regimes.csv (scripts/regimes.py, the same verified defaults)",
-                           dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]), err=float(r["err"]),
-                           outcome_lo="thick", outcome_hi="thin", clean=int(r["clean"]), runs=int(r["runs"]),
-                           wall_s=float(r["wall_s"]), final_protocol=json.dumps(final, sort_keys=True))
-                if write_row(conn, row):
-                    added.append((t, T))
-    finally:
-        conn.close()
-    return added
+                yield float(r["t"]), float(r["T"]), dict(
+                    message="seeded from data/results/regimes.csv (scripts/regimes.py, the same verified defaults)",
+                    dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]), err=float(r["err"]),
+                    clean=int(r["clean"]), runs=int(r["runs"]), wall_s=float(r["wall_s"]),
+                    final_protocol=json.dumps(final, sort_keys=True))
+
+    return _write_seeded(out, tol, seeds())
 
 
 def _end_runs(rec: dict) -> tuple:
@@ -109,46 +127,33 @@ def _end_runs(rec: dict) -> tuple:
 def seed_from_searches(out: Path, tol: float, files) -> list:
     """Put the D* of finished default searches (a bench_dstar.jsonl of scripts/bench_dstar.py, or
     a `beadchain dstar --json` file) into the database for the sweep's N = 62 pairs they hold,
-    so the sweep does not search them again.  Only searches at this tol and the default
-    settings, that converged; the rows say where they came from in their message."""
-    from dataclasses import asdict
-
+    so the sweep does not search them again.  Converged records only; that they were searched
+    at the default settings and this tol is the caller's word.  The rows say where they came
+    from in their message."""
     import beadchain as bc
-    from beadchain.search.dstar import CLEAN_MARGIN
-    from beadchain.study.sweep import connect, task_key, write_row
+    from beadchain.search.dstar import is_clean
 
-    wanted = set(_pairs("paper_n62.csv"))
-    p0 = bc.Protocol()
-    conn = connect(out / "results.sqlite")
-    added = []
-    try:
+    def seeds():
         for f in files:
             path = Path(f)
             text = path.read_text()
             recs = [json.loads(text)] if path.suffix == ".json" else [json.loads(x) for x in text.splitlines() if x.strip()]
             for rec in recs:
                 t, T, N = float(rec["t"]), float(rec["T"]), int(rec["N"])
-                if N != 62 or (t, T) not in wanted or rec.get("status") != "converged" or rec.get("mode", "early") != "early":
+                if N != 62 or rec.get("status") != "converged" or rec.get("mode", "early") != "early":
                     continue
                 lo_run, hi_run = _end_runs(rec)
                 eb = bc.theory.buckling_strain(T, N)
                 ec = [lo_run.get("eps_contact"), hi_run.get("eps_contact")]
-                row = dict(task_key=task_key(t, T, N, 1e4, tol, p0), t=t, T=T, N=N, Ec=1e4, tol=tol,
-                           protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
-                           message=f"seeded from {path.parent.name}/{path.name} (the same verified defaults, "
-                                   "searched with 2 workers)",
-                           dstar=float(rec["dstar"]), lo=float(rec["lo"]), hi=float(rec["hi"]), err=float(rec["err"]),
-                           outcome_lo="thick", outcome_hi="thin",
-                           eps_contact_lo=ec[0], eps_contact_hi=ec[1],
-                           eps_snap_lo=lo_run.get("eps_snap"), eps_snap_hi=hi_run.get("eps_snap"), eps_b_thick=eb,
-                           clean=int(all(e is not None and e > CLEAN_MARGIN * eb for e in ec)),
-                           runs=len(rec.get("runs", [])), wall_s=float(rec["wall_s"]),
-                           final_protocol=json.dumps(rec["protocol"], sort_keys=True))
-                if write_row(conn, row):
-                    added.append((t, T))
-    finally:
-        conn.close()
-    return added
+                yield t, T, dict(
+                    message=f"seeded from {path.parent.name}/{path.name} (the same verified defaults, searched with 2 workers)",
+                    dstar=float(rec["dstar"]), lo=float(rec["lo"]), hi=float(rec["hi"]), err=float(rec["err"]),
+                    eps_contact_lo=ec[0], eps_contact_hi=ec[1],
+                    eps_snap_lo=lo_run.get("eps_snap"), eps_snap_hi=hi_run.get("eps_snap"), eps_b_thick=eb,
+                    clean=int(is_clean(ec, eb)), runs=len(rec.get("runs", [])), wall_s=float(rec["wall_s"]),
+                    final_protocol=json.dumps(rec["protocol"], sort_keys=True))
+
+    return _write_seeded(out, tol, seeds())
 
 
 def _rows(out: Path, Ns, pairs=None):

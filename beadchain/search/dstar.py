@@ -25,6 +25,11 @@ from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401 
 CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
 
+def is_clean(eps_contacts, eb_thick: float) -> bool:
+    """Clean: contact came after the thick beam's buckling strain (x CLEAN_MARGIN) at every end."""
+    return all(e is not None and e > CLEAN_MARGIN * eb_thick for e in eps_contacts)
+
+
 @dataclass(frozen=True)
 class Pair:
     """The beams of a D* search: thicknesses t < T, N segments, contact modulus Ec (no D)."""
@@ -273,7 +278,7 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     lo_run, hi_run = evaluate.runs[(final.protocol, lo)], evaluate.runs[(final.protocol, hi)]
     eb = theory.buckling_strain(T, N)
     ec = [r.get("eps_contact") for r in (lo_run, hi_run)]
-    clean = all(e is not None and e > CLEAN_MARGIN * eb for e in ec)
+    clean = is_clean(ec, eb)
     ratio = min(e or 0 for e in ec) / eb
     regime = (f"clean: contact after the thick beam buckled at both ends (eps_c / eps_b(T) >= {ratio:.3f})" if clean else
               f"not clean: contact at eps_c = {min(e or 0 for e in ec):.4g} <= {CLEAN_MARGIN} x eps_b(T) = "
