@@ -44,8 +44,7 @@ def run_end(scene, floor: int) -> dict:
     finally:
         numerics.MIN_CHECK_STEPS = old
     return dict(floor=floor, check_every=num.check_every, check_every_after=num.check_every_after,
-                outcome=res.outcome, eps_c=res.eps_contact, eps_s=res.eps_snap, steps=res.steps, wall_s=wall,
-                sample=num.rate * num.dt * num.check_every_after)
+                outcome=res.outcome, eps_c=res.eps_contact, eps_s=res.eps_snap, steps=res.steps, wall_s=wall)
 
 
 def summary(rows: list, floors: list) -> tuple:
@@ -111,7 +110,6 @@ def main():
             scene = bc.Scene(t=t, T=T, N=N, D=rec[end], protocol=proto)
             for floor in floors:
                 r = run_end(scene, floor)
-                r.pop("sample")
                 rows.append(dict(N=N, t=t, T=T, end=end, D=rec[end], **r))
                 print(f"N={N} ({t}, {T}) {end} floor {floor}: {r['outcome']} eps_c={r['eps_c']} eps_s={r['eps_s']} "
                       f"{r['wall_s']:.2f} s", flush=True)
