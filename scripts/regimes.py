@@ -12,7 +12,10 @@ Per (t, T, N):
   / 10 and / 100, rate / 4 and / 16, the antisymmetric imperfection at two sizes.
 
 Writes regimes.csv (one row per pair and N, appended as each finishes: an interrupted run
-resumes where it stopped) and regimes.md (the table) into --out.
+resumes where it stopped) and regimes.md (the table) into --out.  A row's final_protocol is
+the default search's final settings as JSON (rows made before that column have none), the
+value to pass to --beyond-protocol for a reference beyond them; an older regimes.csv is
+rewritten with today's columns before rows are added to it.
 """
 from __future__ import annotations
 
@@ -35,7 +38,7 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
           "final_push", "final_rate_factor", "levels",
           "ref_dstar", "ref_err", "ref_status", "ref_lo", "ref_hi", "ref_runs", "ref_wall_s",
           "diff", "within_1e-4", "within_err", "ref_push", "ref_rate_factor", "ref_final_push", "ref_final_rate_factor",
-          "superseded_ref_dstar"]
+          "superseded_ref_dstar", "final_protocol"]
 
 
 def search(t, T, N, protocol, tol, workers, guess=None, spread=None):
@@ -80,8 +83,12 @@ def main():
     done = {}
     if csv_path.exists():
         with open(csv_path, newline="") as fh:
-            for r in csv.DictReader(fh):
+            reader = csv.DictReader(fh)
+            for r in reader:
                 done[case_key(r)] = r
+            header = reader.fieldnames
+        if header != FIELDS:  # an older file: rewrite it with today's columns before appending rows
+            rewrite(csv_path, done)
     pairs = [tuple(float(v) for v in p.split(",")) for p in args.pair] if args.pair else PAIRS
     Ns = args.N or [2, 4, 62]
     if args.fill_refs:
@@ -125,7 +132,8 @@ def main():
                     d = search(t, T, N, bc.Protocol(), 1e-4, args.workers)
                     row.update(dstar=d.dstar, err=d.err, status=d.status, lo=d.lo, hi=d.hi, runs=len(d.runs),
                                wall_s=round(d.wall_s, 1), clean=int(d.clean), final_push=d.protocol["push"],
-                               final_rate_factor=d.protocol["rate_factor"], levels=len(d.levels))
+                               final_rate_factor=d.protocol["rate_factor"], levels=len(d.levels),
+                               final_protocol=json.dumps(d.protocol, sort_keys=True))
                 except BeadchainError as exc:
                     row.update(status="error: " + " ".join(str(exc).split())[:200])
                 print(json.dumps(row), flush=True)

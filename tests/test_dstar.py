@@ -62,9 +62,10 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
     every pair of the regime table whose T/t is a row of that N's table it is within its spread
     of the converged reference (also for the pairs at t + T = 0.15, which are not behind the
     table: lambda hardly moves with t + T at fixed T/t); between rows the spread widens with the
-    change of lambda across the interval (N = 62, T/t 1.5 to 2, a step of 3.4%); outside the
-    table it falls back to lambda_N with a 3% spread (T/t = 40; the search brackets outward
-    from it).  Every pair with a reference is a row of its N's table."""
+    change of lambda across the interval (N = 62, T/t 1.5 to 2, a step of 3.4%), and a pair
+    with a reference there (N = 62 (0.0125, 0.0175), T/t = 1.4, between 1.33 and 1.43) is
+    within that spread too; outside the table it falls back to lambda_N with a 3% spread
+    (T/t = 40; the search brackets outward from it)."""
     import csv
     import json
     from pathlib import Path
@@ -74,20 +75,23 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
     root = Path(__file__).parents[1] / "data"
     table = json.loads((root / "lambda_measured.json").read_text())["by_ratio"]
     rows = list(csv.DictReader((root / "results" / "regimes.csv").open()))
-    inside = outside = 0
+    inside = outside = between = 0
     for r in rows:
         if not r["ref_dstar"]:
             continue
         t, T, N = float(r["t"]), float(r["T"]), int(r["N"])
         g, spread = first_guess(t, T, N)
-        if not any(abs(ratio - T / t) < 1e-3 for ratio, _ in table[str(N)]):
-            assert T / t < table[str(N)][0][0] and spread == 0.03, (N, t, T)  # below the table: lambda_N
+        ratios = [ratio for ratio, _ in table[str(N)]]
+        if not ratios[0] - 1e-3 <= T / t <= ratios[-1] + 1e-3:
+            assert spread == 0.03, (N, t, T)  # beyond the table: lambda_N
             outside += 1
             continue
-        assert spread == SPREAD_MIN  # a row of the table
+        row = any(abs(ratio - T / t) < 1e-3 for ratio in ratios)
+        assert spread == SPREAD_MIN if row else SPREAD_MIN < spread <= 0.03, (N, t, T, spread)
         assert abs(g / float(r["ref_dstar"]) - 1.0) < spread, (N, t, T)
         inside += 1
-    assert inside >= 39 and outside == 0
+        between += 0 if row else 1
+    assert inside >= 40 and between >= 1 and outside == 0
     g, spread = first_guess(0.02, 0.035, 62)  # T/t = 1.75, between the rows 1.5 and 2
     assert 0.01 < spread <= 0.03 and 1.4731 * 0.055 < g < 1.5239 * 0.055
     assert first_guess(0.005, 0.2, 4)[1] == 0.03  # T/t = 40: beyond the table
