@@ -28,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 from _csvrows import append_rows, read_rows
+from _report import pyplot, write_markdown
 
 FIELDS = ["N", "t", "T", "ratio", "variant", "approach_rate_factor", "dstar", "err", "lo", "hi", "status", "runs",
           "levels", "wall_s", "walls", "ref_dstar", "diff_ref", "cores"]
@@ -124,12 +125,8 @@ def report(csv_path: Path, out: Path, args):
             lines.append(f"| {N} | {t:g} | {T:g} | {T / t:.3g} | {name} | {float(r['approach_rate_factor']):g} | "
                          f"{float(r['dstar']):.6f} | {float(r['err']):.1e} | [{float(r['lo']):.6f}, {float(r['hi']):.6f}] | "
                          f"{r['status']} | {r['runs']} | {r['walls']} | {ratio} | {diff} |")
-    (out / "bench_approach_rate.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    write_markdown(out / "bench_approach_rate.md", lines)
+    plt = pyplot()
 
     keys = sorted(by)
     fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(keys) + 2), 3.5))

@@ -24,6 +24,7 @@ import os
 from pathlib import Path
 
 from _csvrows import append_rows, case_key
+from _report import pyplot, write_markdown
 
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
 RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
@@ -153,12 +154,8 @@ def main():
         lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['T'] / r['t']:.3g} | {r['mode']} | {r['dstar']:.6f} | "
                      f"{r['err']:.1e} | {r['status']} | {r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-"
                      f"{r['wall_max']:.1f}) | {ratio} | {r['goal_s'] if r['goal_s'] else '-'} | {met} | {ref} | {diff} |")
-    (out / "bench_dstar.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    write_markdown(out / "bench_dstar.md", lines)
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(max(5, 0.35 * len(rows) + 2), 4))
     rows = [r for r in rows if r["mode"] == "early"] if not args.compare_early else rows
