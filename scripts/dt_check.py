@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """The timestep against the final brackets of a benchmark: both ends run again at dt / 2.
 
-    python scripts/dt_check.py data/results/bench_regimes/bench_dstar.jsonl [...] --out data/results/dt_check
+    python scripts/dt_check.py data/results/bench_regimes/bench_dstar.jsonl [...] [--regimes data/results/regimes.csv]
+        --out data/results/dt_check
 
 The D* search's own checks move the push, the rate and the imperfection (MODEL.md's limits);
 the timestep is numerics and is not among them.  This script measures what it does where
@@ -14,6 +15,7 @@ Writes dt_check.csv and dt_check.md into --out (a case already there is not run 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -27,7 +29,10 @@ FIELDS = ["N", "t", "T", "dstar", "lo", "hi", "dt_factor", "check_dt_factor", "p
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("jsonl", nargs="+", help="bench_dstar.jsonl files")
+    ap.add_argument("jsonl", nargs="*", help="bench_dstar.jsonl files")
+    ap.add_argument("--regimes", default=None, metavar="CSV",
+                    help="also the rows of this regimes.csv that hold the default's final_protocol (scripts/regimes.py)"
+                         " and are not in the jsonl files: their bracket at those settings")
     ap.add_argument("--out", default="results/dt_check")
     ap.add_argument("--factor", type=float, default=0.5, help="the check's dt_factor over the search's [0.5]")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
@@ -42,6 +47,11 @@ def main():
     rows = read_rows(csv_path)
     done = {case_key(r) for r in rows}
     cases = final_brackets(args.jsonl)  # the last search of each case
+    if args.regimes:
+        for r in read_rows(Path(args.regimes)):
+            if r.get("final_protocol") and case_key(r) not in cases:
+                cases[case_key(r)] = dict(dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]),
+                                          protocol=json.loads(r["final_protocol"]))
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for (N, t, T), rec in sorted(cases.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1])):
             if (N, t, T) in done:
