@@ -23,6 +23,16 @@ def case_key(row: dict) -> tuple:
     return int(row["N"]), float(row["t"]), float(row["T"])
 
 
+def regime_pairs(path: Path, Ns) -> dict:
+    """(N, t, T) -> the converged reference D* (or None) of the rows of a regimes.csv for the N in
+    ``Ns``, ordered by N, T/t and t + T."""
+    out = {}
+    for r in read_rows(path):
+        if int(r["N"]) in Ns:
+            out[case_key(r)] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
+    return dict(sorted(out.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1], kv[0][1] + kv[0][2])))
+
+
 def read_rows(path: Path) -> list:
     """The rows of the CSV at ``path`` (none if it does not exist yet)."""
     path = Path(path)

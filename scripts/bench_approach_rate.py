@@ -20,35 +20,23 @@ the converged reference of data/results/regimes.csv) and .png into --out; each s
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import statistics
-import tempfile
 from pathlib import Path
 
-from _csvrows import append_rows, read_rows
+from _csvrows import append_rows, read_rows, regime_pairs
+from _fresh import fresh_caches
 from _report import pyplot, write_markdown
 
 FIELDS = ["N", "t", "T", "ratio", "variant", "approach_rate_factor", "dstar", "err", "lo", "hi", "status", "runs",
           "levels", "wall_s", "walls", "ref_dstar", "diff_ref", "cores"]
 
 
-def references(path: Path) -> dict:
-    out = {}
-    for r in read_rows(path):
-        if r.get("ref_dstar"):
-            out[(int(r["N"]), float(r["t"]), float(r["T"]))] = float(r["ref_dstar"])
-    return out
-
-
 def search(t, T, N, protocol, workers, tol):
-    from beadchain.engine import approach
     from beadchain.search.dstar import Pair, find_dstar
 
-    with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
-        os.environ["BEADCHAIN_CACHE"] = cache
-        approach._memo.clear()
+    with fresh_caches():  # nothing reused between searches
         return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=None)
 
 
@@ -68,13 +56,14 @@ def main():
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    refs = references(Path(args.regimes))
     p0 = bc.Protocol()
     variants = [("default", p0), (f"approach x {args.factor:g}", p0.replace(approach_rate_factor=args.factor * p0.rate_factor))]
     pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.015,0.09", "0.02,0.1"])]
     csv_path = out / "bench_approach_rate.csv"
     done = {(int(r["N"]), float(r["t"]), float(r["T"]), r["variant"]) for r in read_rows(csv_path)}
-    for N in args.N or [62]:
+    Ns = args.N or [62]
+    refs = regime_pairs(Path(args.regimes), Ns)
+    for N in Ns:
         for t, T in pairs:
             if all((N, t, T, name) in done for name, _ in variants):
                 continue

@@ -23,7 +23,8 @@ import json
 import os
 from pathlib import Path
 
-from _csvrows import append_rows, case_key
+from _csvrows import append_rows, regime_pairs
+from _fresh import fresh_caches
 from _report import pyplot, write_markdown
 
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
@@ -37,16 +38,6 @@ def goal(N: int, t: float, T: float):
     if g is not None and (T / t <= 1.5 + 1e-9 or T / t >= 5 - 1e-9):
         return max(g, RELAXED_GOAL)
     return g
-
-
-def regime_pairs(path: Path, Ns) -> dict:
-    """(N, t, T) -> the converged reference D* (or None) of the rows of a regimes.csv."""
-    out = {}
-    with open(path, newline="") as fh:
-        for r in csv.DictReader(fh):
-            if int(r["N"]) in Ns:
-                out[case_key(r)] = float(r["ref_dstar"]) if r.get("ref_dstar") else None
-    return dict(sorted(out.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1], kv[0][1] + kv[0][2])))
 
 
 def main():
@@ -72,9 +63,6 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     import statistics
-    import tempfile
-
-    from beadchain.engine import approach
 
     if args.pairs_from:
         cases = regime_pairs(Path(args.pairs_from), Ns)
@@ -107,9 +95,7 @@ def main():
         last = {}
         for _ in range(args.repeat):
             for mode, early in modes:  # alternating: both see the same machine load
-                with tempfile.TemporaryDirectory() as cache:  # nothing reused between repeats
-                    os.environ["BEADCHAIN_CACHE"] = cache
-                    approach._memo.clear()
+                with fresh_caches():  # nothing reused between repeats
                     res = find_dstar(Pair(t, T, N), tol=args.tol, workers=args.workers,
                                      protocol=bc.Protocol(protocol=args.protocol), cache=None, decide_early=early)
                 walls[mode].append(res.wall_s)

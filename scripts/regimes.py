@@ -23,10 +23,10 @@ import argparse
 import csv
 import json
 import os
-import tempfile
 from pathlib import Path
 
 from _csvrows import append_rows, case_key
+from _fresh import fresh_caches
 
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
 PAIRS = [
@@ -42,13 +42,10 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
 
 
 def search(t, T, N, protocol, tol, workers, guess=None, spread=None):
-    from beadchain.engine import approach
     from beadchain.search.dstar import Pair, find_dstar
 
-    with tempfile.TemporaryDirectory() as cache:  # fresh caches: nothing reused between searches
-        os.environ["BEADCHAIN_CACHE"] = cache
-        approach._memo.clear()
-        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=Path(cache) / "runs.jsonl",
+    with fresh_caches() as cache:  # nothing reused between searches
+        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=cache / "runs.jsonl",
                           guess=guess, spread=spread)
 
 
