@@ -100,10 +100,13 @@ def seed_from_regimes(out: Path, tol: float):
             for r in csv.DictReader(fh):
                 if int(r["N"]) != 62 or r["status"] != "converged":
                     continue
-                final = dict(asdict(p0), decide_early=True, push=float(r["final_push"]),
-                             rate_factor=float(r["final_rate_factor"]))
-                if final["rate_factor"] != p0.rate_factor:  # refined: the approach is kept at the default rate
-                    final["approach_rate_factor"] = p0.rate_factor
+                if r.get("final_protocol"):  # the search's own final settings (rows made since that column)
+                    final = json.loads(r["final_protocol"])
+                else:  # older rows keep only the final push and rate: the rest as a refined search has it
+                    final = dict(asdict(p0), decide_early=True, push=float(r["final_push"]),
+                                 rate_factor=float(r["final_rate_factor"]))
+                    if final["rate_factor"] != p0.rate_factor:  # refined: the approach is kept at the default rate
+                        final["approach_rate_factor"] = p0.rate_factor
                 yield float(r["t"]), float(r["T"]), dict(
                     message="seeded from data/results/regimes.csv (scripts/regimes.py, the same verified defaults)",
                     dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]), err=float(r["err"]),
