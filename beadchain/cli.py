@@ -196,10 +196,13 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). [default: 0.003 on a row of the by-T/t table, up to half the change of lambda between rows, 0.03 from lambda_N]")
 @click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10 (and, where the slower rate starts after contact, that rate from contact), refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
 @click.option("--decide-early/--full-runs", default=True, show_default=True, help="End a run as 'thin' once the thick beam has been pushed back into its own side (the thin beam's snap is then certain), instead of simulating the snap; the checks run the thin end of the bracket in full as well.")
+@click.option("--coast-rate-factor", type=float, default=Protocol.coast_rate_factor, show_default=True, help="The shared approach path crosses the stretch from 4 x the thin beam's buckling strain to 0.85 x the thick beam's (less the strain the damping needs to settle it) at this rate, in --rate-factor units, where it is faster than the approach; its states there are never started from (MODEL.md). Only where the thick beam buckles at more than about 8.5 x the thin one's strain.")
+@click.option("--no-coast", is_flag=True, help="The approach path at the approach rate throughout (no coast).")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: ~/.cache/beadchain/runs.jsonl, or $BEADCHAIN_CACHE]")
 @click.option("--no-cache", is_flag=True, help="Neither read nor write any cache: finished runs and the shared approach phase are computed afresh and kept in memory only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...); progress stays on stderr.")
-def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_cache, as_json, **kw):
+def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_factor, no_coast, cache_path, no_cache,
+              as_json, **kw):
     """Find the critical distance D* for (t, T, N), verified on the case itself.
 
     Brackets D* (the low end gives 'thick', the high end 'thin') and shrinks the bracket by
@@ -221,6 +224,7 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, cache_path, no_
 
     try:
         scene = build_scene(kw, D=kw["t"] + kw["T"])
+        scene = scene.with_protocol(coast_rate_factor=None if no_coast else coast_rate_factor)
         workers = cap_workers(workers, note=lambda m: click.echo(m, err=True))
         cache = None if no_cache else (cache_path or default_cache_path())
 

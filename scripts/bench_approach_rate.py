@@ -20,24 +20,14 @@ the converged reference of data/results/regimes.csv) and .png into --out; each s
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import statistics
 from pathlib import Path
 
-from _csvrows import append_rows, read_rows, regime_pairs
-from _fresh import fresh_caches
-from _report import pyplot, write_markdown
+from _side_by_side import report as side_by_side_report
+from _side_by_side import side_by_side
 
 FIELDS = ["N", "t", "T", "ratio", "variant", "approach_rate_factor", "dstar", "err", "lo", "hi", "status", "runs",
           "levels", "wall_s", "walls", "ref_dstar", "diff_ref", "cores"]
-
-
-def search(t, T, N, protocol, workers, tol):
-    from beadchain.search.dstar import Pair, find_dstar
-
-    with fresh_caches():  # nothing reused between searches
-        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=None)
 
 
 def main():
@@ -60,76 +50,20 @@ def main():
     variants = [("default", p0), (f"approach x {args.factor:g}", p0.replace(approach_rate_factor=args.factor * p0.rate_factor))]
     pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.015,0.09", "0.02,0.1"])]
     csv_path = out / "bench_approach_rate.csv"
-    done = {(int(r["N"]), float(r["t"]), float(r["T"]), r["variant"]) for r in read_rows(csv_path)}
-    Ns = args.N or [62]
-    refs = regime_pairs(Path(args.regimes), Ns)
-    for N in Ns:
-        for t, T in pairs:
-            if all((N, t, T, name) in done for name, _ in variants):
-                continue
-            walls = {name: [] for name, _ in variants}
-            last = {}
-            for _ in range(args.repeat):
-                for name, p in variants:  # alternating: both see the same machine
-                    res = search(t, T, N, p, args.workers, args.tol)
-                    walls[name].append(res.wall_s)
-                    last[name] = res
-                    print(f"N={N} ({t}, {T}) {name}: D* {res.dstar:.6f} +- {res.err:.1e} {res.status}, "
-                          f"{len(res.runs)} runs, {res.wall_s:.1f} s", flush=True)
-            ref = refs.get((N, t, T))
-            rows = []
-            for name, p in variants:
-                res = last[name]
-                rows.append(dict(N=N, t=t, T=T, ratio=round(T / t, 4), variant=name,
-                                 approach_rate_factor=p.approach_rate_factor or p.rate_factor, dstar=res.dstar,
-                                 err=res.err, lo=res.lo, hi=res.hi, status=res.status, runs=len(res.runs),
-                                 levels=len(res.levels), wall_s=statistics.median(walls[name]),
-                                 walls=" ".join(f"{w:.1f}" for w in walls[name]), ref_dstar=ref,
-                                 diff_ref=None if ref is None else res.dstar - ref, cores=os.cpu_count()))
-                with open(out / "bench_approach_rate.jsonl", "a") as fh:
-                    fh.write(json.dumps(dict(N=N, t=t, T=T, variant=name, **{k: v for k, v in res.to_dict().items()
-                                                                             if k in ("dstar", "lo", "hi", "err", "status",
-                                                                                      "protocol", "wall_s", "levels",
-                                                                                      "checks", "runs")})) + "\n")
-            append_rows(csv_path, FIELDS, rows)
+    side_by_side(csv_path, out / "bench_approach_rate.jsonl", variants, pairs, args.N or [62], args.repeat,
+                 args.workers, args.tol, Path(args.regimes), fields=FIELDS,
+                 extra=lambda name, p: dict(approach_rate_factor=p.approach_rate_factor or p.rate_factor))
     report(csv_path, out, args)
 
 
 def report(csv_path: Path, out: Path, args):
-    rows = read_rows(csv_path)
-    by = {}
-    for r in rows:
-        by.setdefault((int(r["N"]), float(r["t"]), float(r["T"])), {})[r["variant"]] = r
-    lines = [f"Each pair's default D* search and the same search with the approach before contact faster, "
-             f"alternating, fresh caches, tol {args.tol:g}, {args.workers} workers, {os.cpu_count()} cores. "
-             "`ref`: the converged reference of regimes.csv.", "",
-             "| N | t | T | T/t | search | approach rate_factor | D* | err | bracket | status | runs | wall s | "
-             "wall / default | D* - ref |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for (N, t, T), vs in sorted(by.items()):
-        base = float(vs["default"]["wall_s"]) if "default" in vs else None
-        for name, r in vs.items():
-            diff = f"{float(r['diff_ref']):+.1e}" if r.get("diff_ref") else "-"
-            ratio = f"{float(r['wall_s']) / base:.2f}" if base else "-"
-            lines.append(f"| {N} | {t:g} | {T:g} | {T / t:.3g} | {name} | {float(r['approach_rate_factor']):g} | "
-                         f"{float(r['dstar']):.6f} | {float(r['err']):.1e} | [{float(r['lo']):.6f}, {float(r['hi']):.6f}] | "
-                         f"{r['status']} | {r['runs']} | {r['walls']} | {ratio} | {diff} |")
-    write_markdown(out / "bench_approach_rate.md", lines)
-    plt = pyplot()
-
-    keys = sorted(by)
-    fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(keys) + 2), 3.5))
-    names = sorted({n for vs in by.values() for n in vs}, key=lambda n: n != "default")
-    w = 0.8 / len(names)
-    for j, name in enumerate(names):
-        ax.bar([i + (j - (len(names) - 1) / 2) * w for i in range(len(keys))],
-               [float(by[k][name]["wall_s"]) if name in by[k] else 0 for k in keys], width=w, label=name)
-    ax.set_xticks(range(len(keys)), [f"N={N}\n({t:g}, {T:g})" for N, t, T in keys], fontsize=8)
-    ax.set_ylabel("wall time of one D* search [s]")
-    ax.set_title("approach before contact: default against faster", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "bench_approach_rate.png", dpi=120)
+    side_by_side_report(
+        csv_path, out / "bench_approach_rate",
+        f"Each pair's default D* search and the same search with the approach before contact faster, "
+        f"alternating, fresh caches, tol {args.tol:g}, {args.workers} workers, {os.cpu_count()} cores. "
+        "`ref`: the converged reference of regimes.csv.",
+        base="default", title="approach before contact: default against faster",
+        columns=[("approach rate_factor", lambda r: f"{float(r['approach_rate_factor']):g}")])
 
 
 if __name__ == "__main__":

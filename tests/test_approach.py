@@ -118,7 +118,9 @@ def test_the_imperfection_checks_path_is_the_searchs_path_rescaled_and_runs_the_
     run_b = approach.compute_approach(sb, approach.EXTEND * hi)
     resc = approach.rescaled(approach.compute_approach(sa, approach.EXTEND * hi), sb, p.imperfection, sb.protocol.imperfection)
     K = min(len(run_b.eps), len(resc.eps))
-    assert K > 50 and (run_b.eps[:K] == resc.eps[:K]).all()
+    # the default path coasts (Protocol.coast_rate_factor): 42 states, 27 of them started from
+    assert K > 30 and (run_b.eps[:K] == resc.eps[:K]).all() and (run_b.plain[:K] == resc.plain[:K]).all()
+    assert 0 < run_b.plain[:K].sum() < K
     seed = abs(_anti(run_b.rel[:K], N)).max()
     assert abs(_anti(resc.rel[:K], N) - _anti(run_b.rel[:K], N)).max() <= 1e-4 * seed
     assert abs(resc.rel[:K] - run_b.rel[:K]).max() <= 0.02 * seed  # 0.8% measured: the symmetric part's a^2
@@ -172,3 +174,58 @@ def test_the_rescaled_path_of_the_quasistatic_protocol_runs_the_same(tmp_path, m
     K = min(len(run_b.eps), len(resc.eps))
     assert abs(resc.rel[:K] - run_b.rel[:K]).max() <= 0.02 * abs(_anti(run_b.rel[:K], 4)).max()  # 0.3% measured
     _same_runs_from(sb, run_b, resc, ((0.10087, "thick"), (0.10097, "thin")))
+
+
+def test_the_coast_is_only_where_it_fits_and_faster_than_the_approach():
+    """The coast runs from COAST_FROM eps_b(t) to COAST_TO eps_b(T) less the settling strain;
+    where that leaves no room (near-equal beams, a slow approach that settles far) there is
+    none, nor in quasi-static runs, nor where it would not be faster."""
+    from beadchain.engine import numerics
+
+    wide = numerics.resolve(bc.Scene(0.015, 0.09, 62, 0.16))
+    settle = numerics.COAST_SETTLE * wide.approach_rate * 2.0 / wide.gamma
+    assert wide.coast_rate == pytest.approx(8.0 * wide.approach_rate)  # 0.64 against 0.08
+    assert wide.coast_from == pytest.approx(numerics.COAST_FROM * wide.eb_thin)
+    assert wide.coast_settled == pytest.approx(numerics.COAST_TO * wide.eb_thick)
+    assert wide.coast_to == pytest.approx(wide.coast_settled - settle) and wide.coast_from < wide.coast_to
+    for scene in (bc.Scene(0.026, 0.072, 62, 0.14),  # eps_b(T) / eps_b(t) = 7.8: no room
+                  bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(protocol="quasistatic")),
+                  bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(coast_rate_factor=None)),
+                  bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(coast_rate_factor=0.08)),
+                  bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(gamma=0.0))):
+        num = numerics.resolve(scene)
+        assert (num.coast_rate, num.coast_from, num.coast_to, num.coast_settled) == (None,) * 4
+    assert bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(protocol="quasistatic")).equivalent() == \
+        bc.Scene(0.015, 0.09, 62, 0.16, protocol=bc.Protocol(protocol="quasistatic", coast_rate_factor=None))
+
+
+@pytest.mark.parametrize("D,where", [(RESCALE_BRACKET[0], "after"), (RESCALE_BRACKET[1], "after"), (0.11, "before")])
+def test_runs_from_a_coasting_path_are_the_runs_at_the_approach_rate_throughout(D, where, tmp_path, monkeypatch):
+    """The default path coasts at N = 4 (0.015, 0.09) (eps_b(T) = 36 eps_b(t)) from 4 eps_b(t)
+    to 0.76 eps_b(T), and is started from again at 0.85 eps_b(T).  Full runs from it against
+    runs from eps = 0 at the approach rate throughout, at both ends of the default bracket
+    (started after the coast) and at a D whose contact falls inside it (started before it):
+    the same outcome, eps_c and eps_s to rounding.  The coast ends on the approach rate's check
+    grid, so the runs' samples fall on the same strains and eps_s compares state for state."""
+    from beadchain.engine import approach
+    from beadchain.engine.numerics import resolve
+
+    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
+    approach._memo.clear()
+    t, T, N = RESCALE_PAIR
+    s = bc.Scene(t, T, N, D, protocol=bc.Protocol(decide_early=False))
+    num = resolve(s)
+    path = approach.get_approach(s, need=D)
+    assert 0 < path.plain.sum() < len(path.plain)  # it coasted
+    start = path.state_before(D)
+    if where == "after":
+        assert start.eps >= num.coast_settled
+    else:
+        assert num.coast_from <= start.eps < num.coast_to and path.dc[path.eps > start.eps][0] < D
+    full = LammpsRunner().run(s)
+    short = LammpsRunner(reuse_approach=True).run(s)
+    assert short.outcome == full.outcome == ("thin" if D == RESCALE_BRACKET[1] else "thick")
+    assert short.eps_contact == pytest.approx(full.eps_contact, rel=1e-12)
+    assert short.eps_snap == pytest.approx(full.eps_snap, rel=1e-9)  # 1e-14 measured
+    assert short.steps < full.steps
+    approach._memo.clear()

@@ -57,7 +57,9 @@ def test_cli_rejects_non_integer_N():
 
 @pytest.mark.parametrize("field,value", [("dt_factor", 0.0), ("dt_factor", 1.5), ("push", -1.0), ("rate", 0.0),
                                          ("eps_max", 0.95), ("protocol", "euler"), ("wall_limit", 0.0),
-                                         ("slow_from", 0.0), ("slow_from", 0.95), ("slow_from", float("nan"))])
+                                         ("slow_from", 0.0), ("slow_from", 0.95), ("slow_from", float("nan")),
+                                         ("coast_rate_factor", 0.0), ("coast_rate_factor", 20.0),
+                                         ("coast_rate_factor", float("inf")), ("coast_rate_factor", "fast")])
 def test_protocol_rejects(field, value):
     with pytest.raises(bc.ParameterError) as err:
         bc.Protocol(**{field: value})

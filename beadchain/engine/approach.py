@@ -23,6 +23,14 @@ a^2 (a <= DERIVE_MAX, measured against the run at b in tests/test_approach.py an
 the same way: the path is the sequence of equilibria at the coarse strain steps,
 velocities zero.  The path is run by the protocol's driver
 (:meth:`beadchain.engine.driver.Driver.advance_far`).
+
+A dynamic path coasts (``Protocol.coast_rate_factor``, :func:`beadchain.engine.numerics.coast_window`):
+between a few buckling strains of the thin beam and well below the thick beam's, neither beam
+is near a bifurcation, and the path crosses that stretch faster, then settles back at the
+approach rate.  Its states from the coast's start until settled are marked (``Approach.plain``
+False) and never started from: a run whose contact falls there starts from the last state
+before the coast.  Runs from the settled states are the runs at the approach rate throughout, to
+rounding (tests/test_approach.py, ``scripts/bench_coast.py``).
 """
 from __future__ import annotations
 
@@ -56,6 +64,7 @@ class Approach:
     rel: np.ndarray  # (K, 2(N+3), 2) positions relative to the beam's centre line
     vel: np.ndarray  # (K, 2(N+3), 2)
     complete: bool  # ran to eps_max (False: stopped once dc passed its reach)
+    plain: Optional[np.ndarray] = None  # (K,) the state is on the approach rate's own path (not coasting or settling)
 
     def never_touches(self, D: float) -> bool:
         """Beams D apart do not touch up to eps_max (known only from a complete path)."""
@@ -67,6 +76,9 @@ class Approach:
         if len(touching) == 0:
             return None
         k = int(touching[0]) - 1
+        if self.plain is not None:  # the last state on the plain path before it (not coasting or settling)
+            usable = np.nonzero(self.plain[:k + 1])[0]
+            k = int(usable[-1]) if len(usable) else 0
         if k < 1:
             return None
         return SavedState(float(self.eps[k]), self.rel[k], self.vel[k])
@@ -159,7 +171,7 @@ def rescaled(ap: Approach, scene: Scene, a: float, b: float) -> Approach:
     (rs, ra), (vs, va) = parts(ap.rel, N), parts(ap.vel, N)
     rel, vel = rs + f * ra, vs + f * va
     dc = np.array([overlap_distance(r, N, scene.t, scene.T) for r in rel])
-    return Approach(np.array(ap.eps), dc, rel, vel, ap.complete)
+    return Approach(np.array(ap.eps), dc, rel, vel, ap.complete, None if ap.plain is None else np.array(ap.plain))
 
 
 def _sources(scene: Scene) -> list:
@@ -187,7 +199,7 @@ def rescales_from(scene: Scene, other: Scene) -> bool:
 def _load(path: Path) -> Optional[Approach]:
     try:
         with np.load(path) as z:
-            return Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]))
+            return Approach(z["eps"], z["dc"], z["rel"], z["vel"], bool(z["complete"]), z["plain"].astype(bool))
     except Exception:  # unreadable (cut, junk, another format): computed again and replaced
         return None
 
@@ -197,7 +209,7 @@ def _fits(ap: Approach, scene: Scene) -> bool:
     file that does not fit (cut, or written by hand) is run again and replaced."""
     K, atoms = len(ap.eps), 2 * (scene.N + 3)
     return (ap.eps.ndim == 1 and ap.dc.shape == (K,) and ap.rel.shape == (K, atoms, 2)
-            and ap.vel.shape == (K, atoms, 2) and bool(np.all(np.isfinite(ap.rel))) and bool(np.all(np.isfinite(ap.vel))))
+            and ap.vel.shape == (K, atoms, 2) and ap.plain.shape == (K,) and bool(np.all(np.isfinite(ap.rel))) and bool(np.all(np.isfinite(ap.vel))))
 
 
 def _saved(scene: Scene, use_disk: bool, need: Optional[float]) -> Optional[Approach]:
@@ -242,7 +254,7 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
             os.close(fd)
-            np.savez(tmp, eps=ap.eps, dc=ap.dc, rel=ap.rel, vel=ap.vel, complete=ap.complete)
+            np.savez(tmp, eps=ap.eps, dc=ap.dc, rel=ap.rel, vel=ap.vel, complete=ap.complete, plain=ap.plain)
             os.replace(tmp, path)  # atomic: a concurrent reader sees the old or the new file
         except OSError:
             pass  # a cache that cannot be written only costs the next search this run again
@@ -265,15 +277,16 @@ class PathRecorder:
         per = scene.N + 3
         self._x0 = np.concatenate([np.full(per, -0.5 * FAR), np.full(per, 0.5 * FAR)])
         self._stop_at = reach if reach is not None else STOP_FACTOR * (scene.t + scene.T)
-        self._eps, self._dc, self._rel, self._vel = [], [], [], []
+        self._eps, self._dc, self._rel, self._vel, self._plain = [], [], [], [], []
         self.complete = True
 
-    def add(self, eps: float, x: np.ndarray, v: np.ndarray, last: bool = False) -> bool:
+    def add(self, eps: float, x: np.ndarray, v: np.ndarray, last: bool = False, plain: bool = True) -> bool:
         rel = np.array(x, dtype=float)
         rel[:, 0] -= self._x0
         self._eps.append(float(eps))
         self._rel.append(rel)
         self._vel.append(np.asarray(v, dtype=float))
+        self._plain.append(bool(plain))
         self._dc.append(overlap_distance(rel, self.scene.N, self.scene.t, self.scene.T))
         if eps >= self.num.eps_max:
             return False
@@ -287,7 +300,7 @@ class PathRecorder:
 
     def approach(self) -> Approach:
         return Approach(np.asarray(self._eps), np.asarray(self._dc), np.asarray(self._rel), np.asarray(self._vel),
-                        self.complete)
+                        self.complete, np.asarray(self._plain, dtype=bool))
 
 
 def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
@@ -301,7 +314,7 @@ def compute_approach(scene: Scene, reach: Optional[float] = None) -> Approach:
         try:
             drv = Drv(rec.far, Path(tmp), num)
             while rec.add(drv.eps, drv.positions(), drv.velocities(),
-                          last=drv.max_steps is not None and drv.steps >= drv.max_steps):
+                          last=drv.max_steps is not None and drv.steps >= drv.max_steps, plain=drv.on_plain_path()):
                 if time.perf_counter() - start > num.wall_limit:
                     raise BudgetExceededError(f"approach run for {scene} exceeded its wall-time budget of "
                                               f"{num.wall_limit:g} s (--wall-limit) at eps = {drv.eps:.5g}")

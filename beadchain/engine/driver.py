@@ -121,6 +121,11 @@ class Driver(abc.ABC):
     def eps(self) -> float:
         """The current strain."""
 
+    def on_plain_path(self) -> bool:
+        """Is the current state of the approach path the one the approach rate alone gives
+        (False inside the coast and while it settles: Protocol.coast_rate_factor)?"""
+        return True
+
     def _atoms(self, name: str) -> np.ndarray:
         # LAMMPS may reorder its local atoms between runs: always map through the IDs
         ids = np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)

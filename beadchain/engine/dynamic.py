@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import after_contact, fast_steps, rate_switch, slow_window, write_frame, write_inputs
+from .inputs import after_contact, drive_at, fast_steps, rate_switch, slow_window, write_frame, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 
@@ -44,6 +44,20 @@ def read_series(path: Path) -> np.ndarray:
             continue
         rows.append([float(v) for v in line.split()])
     return np.asarray(rows, dtype=float).reshape(-1, 5)
+
+
+def coast_steps(num: Numerics, eps: float) -> int:
+    """MD steps of the coast from strain ``eps`` (a saved state of the approach path, on its check
+    grid) to coast_to or just past it: where the coast rate is a whole multiple q of the approach
+    rate, a number of steps that ends the coast on the check grid of the approach rate (n q a
+    multiple of check_every), so that the states after it, and the samples of the runs started
+    from them, fall on the strains of the plain path's."""
+    n = max(1, math.ceil((num.coast_to - eps) / (num.coast_rate * num.dt)))
+    q = num.coast_rate / num.approach_rate
+    if abs(q - round(q)) <= 1e-9 * q:
+        step = num.check_every // math.gcd(num.check_every, int(round(q)))
+        n = step * math.ceil(n / step)
+    return n
 
 
 class DynamicDriver(Driver):
@@ -115,13 +129,36 @@ class DynamicDriver(Driver):
         return obs
 
     def advance_far(self):
+        num = self.num
         if not self._far:  # beams far apart: no contact detection
             self.lmp.command("unfix touch")
-            n_checks = max(1, self.num.max_steps // self.num.check_every)
-            self._far_every = self.num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
+            n_checks = max(1, num.max_steps // num.check_every)
+            self._far_every = num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
             self._far = True
-        self.lmp.command(f"run {self._far_every} post no")
-        self._step += self._far_every
+            self._coast = None if num.coast_rate is None else "before"
+        steps = self._far_every
+        if self._coast == "before" and self.eps >= num.coast_from:
+            self._drive(num.coast_rate, "coasting")
+            self._coast_left = coast_steps(num, self.eps)
+        if self._coast == "coasting":  # up to coast_to, then back to the approach rate
+            if self._coast_left <= 0:
+                self._drive(num.approach_rate, "settling")
+                self._coast_end = self.eps
+            else:
+                steps = min(steps, self._coast_left)
+                self._coast_left -= steps
+        self.lmp.command(f"run {steps} post no")
+        self._step += steps
+
+    def _drive(self, rate: float, phase: str):
+        for cmd in drive_at(rate):
+            self.lmp.command(cmd)
+        self._coast = phase
+
+    def on_plain_path(self) -> bool:
+        coast = getattr(self, "_coast", None)
+        return coast in (None, "before") or (
+            coast == "settling" and self.eps >= self._coast_end + self.num.coast_settled - self.num.coast_to)
 
     def series(self) -> np.ndarray:
         return read_series(self.paths["series"])

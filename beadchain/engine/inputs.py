@@ -228,7 +228,15 @@ def rate_switch(num: Numerics, series: str) -> list:
     the two rates are equal)."""
     if num.rate == num.approach_rate:
         return []
-    r = num.rate
+    return drive_at(num.rate) + [
+        "unfix           record",
+        f"fix             record all print {num.check_every_after} {SAMPLE} append {lammps_quote(series)} screen no",
+    ]
+
+
+def drive_at(r: float) -> list:
+    """The clamp pairs re-driven at strain rate ``r`` from now on, the strain variable continued
+    from the strain it has now (the rate switch after contact, and the approach path's coast)."""
     return [
         "variable        eps_c equal ${eps}",
         "variable        t_c equal $(time:%.17g)",
@@ -237,8 +245,6 @@ def rate_switch(num: Numerics, series: str) -> list:
         f"fix             drive_lo lo move linear 0.0 {0.5 * r:.17g} 0.0",
         f"fix             drive_hi hi move linear 0.0 {-0.5 * r:.17g} 0.0",
         f"variable        eps equal ${{eps_c}}+{r:.17g}*(time-${{t_c}})",
-        "unfix           record",
-        f"fix             record all print {num.check_every_after} {SAMPLE} append {lammps_quote(series)} screen no",
     ]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Optional
 
 from ..model import theory
 from ..errors import ParameterError
@@ -20,6 +21,10 @@ from ..model.scene import Scene
 class Numerics:
     rate: float  # after first contact
     approach_rate: float  # before it
+    coast_rate: Optional[float]  # of the approach path between coast_from and coast_to (None: no coast)
+    coast_from: Optional[float]
+    coast_to: Optional[float]
+    coast_settled: Optional[float]  # from here on the path's states are started from again
     gamma: float
     dt: float
     dt_factor: float
@@ -75,6 +80,32 @@ def rate_unit(t: float, N: int) -> float:
     return theory.buckling_strain(t, N) * float(theory.bending_omegas(t, N)[0])
 
 
+# The coast (Protocol.coast_rate_factor): the shared approach path crosses, faster, the stretch
+# where the thin beam has long buckled and the thick beam is still far below its buckling
+# strain, from COAST_FROM eps_b(t) to COAST_TO eps_b(T) less the settling strain.  Back at the
+# approach rate, the lag the faster rate left decays with the damping: the amplitude of every
+# mode falls as exp(-gamma t / 2), an e-fold per approach_rate * 2 / gamma of strain, and the
+# path's states are started from again after COAST_SETTLE e-folds (at most exp(-COAST_SETTLE)
+# of the lag is left).  Measured against the plain path in scripts/bench_coast.py.
+COAST_FROM = 4.0
+COAST_TO = 0.85
+COAST_SETTLE = 20.0
+
+
+def coast_window(approach_rate: float, coast_rate: Optional[float], gamma: float, eb_thin: float,
+                 eb_thick: float) -> tuple:
+    """(coast_rate, coast_from, coast_to, coast_settled), or four None where there is no coast:
+    none asked for, none faster than the approach, no damping to settle it, or no room."""
+    if coast_rate is None or not coast_rate > approach_rate or not gamma > 0:
+        return None, None, None, None
+    settle = COAST_SETTLE * approach_rate * 2.0 / gamma
+    start, settled = COAST_FROM * eb_thin, COAST_TO * eb_thick
+    stop = settled - settle
+    if not stop > start:
+        return None, None, None, None
+    return coast_rate, start, stop, settled
+
+
 def default_eps_max(scene: Scene) -> float:
     x = 3.0 * theory.xi(scene.N) * (scene.t + scene.T) ** 2
     return min(0.5, max(0.05, x))
@@ -91,6 +122,9 @@ def resolve(scene: Scene) -> Numerics:
     rate = p.rate if p.rate is not None else p.rate_factor * rate_unit(t, N)
     approach_rate = rate if p.approach_rate_factor is None else p.approach_rate_factor * rate_unit(t, N)
     gamma = p.gamma if p.gamma is not None else 2.0 * p.damping_ratio * omega1
+    coast = (None,) * 4
+    if p.protocol == "dynamic" and p.coast_rate_factor is not None:
+        coast = coast_window(approach_rate, p.coast_rate_factor * rate_unit(t, N), gamma, eb_thin, eb_thick)
 
     omegas = {
         "stretching": theory.stretch_omega_max(T, N),
@@ -131,6 +165,10 @@ def resolve(scene: Scene) -> Numerics:
     return Numerics(
         rate=rate,
         approach_rate=approach_rate,
+        coast_rate=coast[0],
+        coast_from=coast[1],
+        coast_to=coast[2],
+        coast_settled=coast[3],
         gamma=gamma,
         dt=dt,
         dt_factor=p.dt_factor,

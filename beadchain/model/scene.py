@@ -26,6 +26,7 @@ PUSH_MAX = 0.1  # the push deflection, in units of the beam's thickness
 RATE_FACTOR_RANGE = (1e-5, 10.0)
 DEFAULT_PUSH = 3e-4
 DEFAULT_IMPERFECTION = 1e-4
+DEFAULT_COAST_RATE_FACTOR = 0.64
 
 
 def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
@@ -59,6 +60,16 @@ class Protocol:
               matters where the symmetric state loses stability, near the snap; a D* search
               sets this below the snapping strains it has measured, and checks it by a run
               slow from contact (:mod:`beadchain.search.convergence`).
+    coast_rate_factor  the rate (rate_factor units) at which the shared approach path
+              (:mod:`beadchain.engine.approach`, which the runs of a D* search start from)
+              crosses the stretch where neither beam is near a bifurcation: from
+              COAST_FROM x the thin beam's buckling strain to COAST_TO x the thick beam's,
+              less the strain the damping needs to settle the path back onto the approach
+              rate (dynamic protocol only; :func:`beadchain.engine.numerics.coast_window`).
+              The path's states inside that stretch and while it settles are never started
+              from.  None (or a rate no faster than the approach's): the approach rate
+              throughout.  A run from eps = 0 (``beadchain run``) always runs at the approach
+              rate throughout.
     gamma     viscous damping rate gamma (force -gamma*m*v on free nodes), in
               units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
               of the thin beam.
@@ -98,6 +109,7 @@ class Protocol:
     rate_factor: float = 0.08
     approach_rate_factor: Optional[float] = None
     slow_from: Optional[float] = None
+    coast_rate_factor: Optional[float] = DEFAULT_COAST_RATE_FACTOR
     gamma: Optional[float] = None
     damping_ratio: float = 0.5
     dt_factor: float = 0.5
@@ -122,6 +134,10 @@ class Protocol:
         if self.approach_rate_factor is not None and not RATE_FACTOR_RANGE[0] <= self.approach_rate_factor <= RATE_FACTOR_RANGE[1]:
             raise ParameterError("approach_rate_factor", self.approach_rate_factor,
                                  f"must be in [{RATE_FACTOR_RANGE[0]:g}, {RATE_FACTOR_RANGE[1]:g}]")
+        _finite("coast_rate_factor", self.coast_rate_factor, allow_none=True)
+        if self.coast_rate_factor is not None and not RATE_FACTOR_RANGE[0] <= self.coast_rate_factor <= RATE_FACTOR_RANGE[1]:
+            raise ParameterError("coast_rate_factor", self.coast_rate_factor,
+                                 f"must be in [{RATE_FACTOR_RANGE[0]:g}, {RATE_FACTOR_RANGE[1]:g}] or None")
         _finite("slow_from", self.slow_from, allow_none=True)
         if self.slow_from is not None:
             if not self.slow_from < 0.9:
@@ -243,12 +259,15 @@ class Scene:
         """This scene with the settings that cannot change its run set to one value, for the keys
         of saved runs and approach paths: an imperfection that puts no force on any node (N = 2;
         the input is the same for every value), so a check of the imperfection at N = 2 is the
-        run itself, not a run of its own; and a ``slow_from`` where one rate runs throughout."""
+        run itself, not a run of its own; a ``slow_from`` where one rate runs throughout; and a
+        ``coast_rate_factor`` of the quasi-static protocol."""
         out = self
         if not self.imperfection_acts and self.protocol.imperfection != 0.0:
             out = out.with_protocol(imperfection=0.0)
         if self.protocol.slow_from is not None and not self.protocol.slow_window:
             out = out.with_protocol(slow_from=None)  # one rate throughout: nothing switches at slow_from
+        if self.protocol.coast_rate_factor is not None and self.protocol.protocol != "dynamic":
+            out = out.with_protocol(coast_rate_factor=None)  # strain steps: no rate to coast at
         return out
 
     @classmethod
