@@ -4,7 +4,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Optional, Sequence
 
 
 def append_rows(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None:
@@ -42,13 +42,19 @@ def read_rows(path: Path) -> list:
         return list(csv.DictReader(fh))
 
 
-def final_brackets(paths: Iterable[Path]) -> dict:
+def final_brackets(paths: Iterable[Path], regimes: Optional[Path] = None) -> dict:
     """(N, t, T) -> the record of the last default ('early') search of that case in the
-    bench_dstar.jsonl files ``paths`` (scripts/bench_dstar.py): its bracket, err and settings."""
+    bench_dstar.jsonl files ``paths`` (scripts/bench_dstar.py): its bracket, err and settings;
+    with ``regimes``, also the rows of that regimes.csv that keep the default's final_protocol
+    (scripts/regimes.py) and are not in the jsonl files: their D*, bracket and those settings."""
     out = {}
     for path in paths:
         for line in Path(path).read_text().splitlines():
             rec = json.loads(line)
             if rec.get("mode", "early") == "early":
                 out[case_key(rec)] = rec
+    for r in read_rows(Path(regimes)) if regimes else []:
+        if r.get("final_protocol") and case_key(r) not in out:
+            out[case_key(r)] = dict(dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]),
+                                    protocol=json.loads(r["final_protocol"]))
     return out

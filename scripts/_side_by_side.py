@@ -8,19 +8,11 @@ from pathlib import Path
 from typing import Callable, Sequence, Tuple
 
 from _csvrows import append_rows, case_key, read_rows, regime_pairs
-from _fresh import fresh_caches
+from _fresh import fresh_search
 
 FIELDS = ["N", "t", "T", "ratio", "variant", "dstar", "err", "lo", "hi", "status", "runs", "levels", "wall_s", "walls",
           "ref_dstar", "diff_ref", "cores"]
 RECORD = ("dstar", "lo", "hi", "err", "status", "protocol", "wall_s", "levels", "checks", "runs")
-
-
-def search(t, T, N, protocol, workers, tol):
-    """One default-verified D* search with fresh caches (nothing reused from an earlier one)."""
-    from beadchain.search.dstar import Pair, find_dstar
-
-    with fresh_caches():
-        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=None)
 
 
 def side_by_side(csv_path: Path, jsonl_path: Path, variants: Sequence[Tuple[str, object]], pairs, Ns, repeat: int,
@@ -40,7 +32,7 @@ def side_by_side(csv_path: Path, jsonl_path: Path, variants: Sequence[Tuple[str,
             last = {}
             for _ in range(repeat):
                 for name, p in variants:
-                    res = search(t, T, N, p, workers, tol)
+                    res = fresh_search(t, T, N, p, tol, workers)
                     walls[name].append(res.wall_s)
                     last[name] = res
                     print(f"N={N} ({t}, {T}) {name}: D* {res.dstar:.6f} +- {res.err:.1e} [{res.lo:.6f}, {res.hi:.6f}] "
@@ -58,6 +50,32 @@ def side_by_side(csv_path: Path, jsonl_path: Path, variants: Sequence[Tuple[str,
                     fh.write(json.dumps(dict(N=N, t=t, T=T, variant=name,
                                              **{k: v for k, v in res.to_dict().items() if k in RECORD})) + "\n")
             append_rows(csv_path, fields, rows)
+
+
+def add_options(ap):
+    """The command-line options of a side-by-side benchmark (besides its --out)."""
+    ap.add_argument("--N", type=int, action="append", default=None, help="[default: 62]")
+    ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable) [default: 0.015,0.09 and 0.02,0.1]")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--regimes", default="data/results/regimes.csv", help="where the converged references are")
+
+
+def run_and_report(args, stem: Path, variants, what: str, base: str, title: str, fields: Sequence[str] = FIELDS,
+                   extra: Callable[[str, object], dict] = lambda name, p: {},
+                   columns: Sequence[Tuple[str, Callable[[dict], str]]] = ()):
+    """The searches of :func:`side_by_side` for the options of :func:`add_options` into
+    ``stem``.csv / .jsonl, then their :func:`report`."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.015,0.09", "0.02,0.1"])]
+    csv_path = Path(f"{stem}.csv")
+    side_by_side(csv_path, Path(f"{stem}.jsonl"), variants, pairs, args.N or [62], args.repeat, args.workers,
+                 args.tol, Path(args.regimes), fields=fields, extra=extra)
+    report(csv_path, stem, f"{what}, alternating, fresh caches, tol {args.tol:g}, {args.workers} workers, "
+                           f"{os.cpu_count()} cores. `ref`: the converged reference of regimes.csv.",
+           base=base, title=title, columns=columns)
 
 
 def report(csv_path: Path, stem: Path, intro: str, base: str, title: str,

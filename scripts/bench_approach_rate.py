@@ -20,11 +20,9 @@ the converged reference of data/results/regimes.csv) and .png into --out; each s
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
-from _side_by_side import report as side_by_side_report
-from _side_by_side import side_by_side
+from _side_by_side import add_options, run_and_report
 
 FIELDS = ["N", "t", "T", "ratio", "variant", "approach_rate_factor", "dstar", "err", "lo", "hi", "status", "runs",
           "levels", "wall_s", "walls", "ref_dstar", "diff_ref", "cores"]
@@ -33,37 +31,19 @@ FIELDS = ["N", "t", "T", "ratio", "variant", "approach_rate_factor", "dstar", "e
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="results/bench_approach_rate")
-    ap.add_argument("--N", type=int, action="append", default=None)
-    ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable) [default: 0.015,0.09 and 0.02,0.1]")
     ap.add_argument("--factor", type=float, default=4.0, help="the approach's rate over the rate after contact")
-    ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--tol", type=float, default=1e-4)
-    ap.add_argument("--regimes", default="data/results/regimes.csv", help="where the converged references are")
+    add_options(ap)
     args = ap.parse_args()
 
     import beadchain as bc
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     p0 = bc.Protocol()
     variants = [("default", p0), (f"approach x {args.factor:g}", p0.replace(approach_rate_factor=args.factor * p0.rate_factor))]
-    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.015,0.09", "0.02,0.1"])]
-    csv_path = out / "bench_approach_rate.csv"
-    side_by_side(csv_path, out / "bench_approach_rate.jsonl", variants, pairs, args.N or [62], args.repeat,
-                 args.workers, args.tol, Path(args.regimes), fields=FIELDS,
-                 extra=lambda name, p: dict(approach_rate_factor=p.approach_rate_factor or p.rate_factor))
-    report(csv_path, out, args)
-
-
-def report(csv_path: Path, out: Path, args):
-    side_by_side_report(
-        csv_path, out / "bench_approach_rate",
-        f"Each pair's default D* search and the same search with the approach before contact faster, "
-        f"alternating, fresh caches, tol {args.tol:g}, {args.workers} workers, {os.cpu_count()} cores. "
-        "`ref`: the converged reference of regimes.csv.",
-        base="default", title="approach before contact: default against faster",
-        columns=[("approach rate_factor", lambda r: f"{float(r['approach_rate_factor']):g}")])
+    run_and_report(args, Path(args.out) / "bench_approach_rate", variants,
+                   "Each pair's default D* search and the same search with the approach before contact faster",
+                   base="default", title="approach before contact: default against faster", fields=FIELDS,
+                   extra=lambda name, p: dict(approach_rate_factor=p.approach_rate_factor or p.rate_factor),
+                   columns=[("approach rate_factor", lambda r: f"{float(r['approach_rate_factor']):g}")])
 
 
 if __name__ == "__main__":

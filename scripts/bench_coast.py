@@ -26,7 +26,6 @@ Rows are appended as they finish; a case already in the CSV is not run again.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import time
@@ -36,8 +35,7 @@ from pathlib import Path
 from _csvrows import append_rows, case_key, final_brackets, read_rows
 from _fresh import fresh_caches
 from _report import write_markdown
-from _side_by_side import report as side_by_side_report
-from _side_by_side import side_by_side
+from _side_by_side import add_options, run_and_report
 
 RUN_FIELDS = ["N", "t", "T", "ratio", "setting", "lo", "hi", "coast_rate_factor", "coast_from", "coast_to",
               "coast_settled", "eps_b_thick", "sample_strain", "path_s", "states", "plain_states", "lo_outcome", "lo_eps_c",
@@ -103,11 +101,7 @@ def runs_main(args):
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "bench_coast_runs.csv"
     done = {(case_key(r), r["setting"]) for r in read_rows(csv_path)}
-    cases = final_brackets(args.jsonl)
-    if args.regimes:
-        for r in read_rows(Path(args.regimes)):
-            if r.get("final_protocol") and case_key(r) not in cases:
-                cases[case_key(r)] = dict(lo=float(r["lo"]), hi=float(r["hi"]), protocol=json.loads(r["final_protocol"]))
+    cases = final_brackets(args.jsonl, args.regimes)
     todo = []
     for (N, t, T), rec in sorted(cases.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1])):
         if args.N and N not in args.N:
@@ -149,7 +143,7 @@ def runs_report(csv_path: Path, out: Path):
              "| N | t | T | T/t | settings | coast from / to / settled | path s plain | path s coast | ratio | "
              "outcomes lo, hi (plain = coast) | eps_c diff | eps_s diff | / sample |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    worst = dict(ec=0.0, es=0.0, same=0, n=0)
+    worst = dict(ec=0.0, es=0.0, sample=0.0, same=0, n=0)
     ratios = []
     for ((N, t, T), setting), v in sorted(by.items(), key=lambda kv: (kv[0][0][0], kv[0][0][2] / kv[0][0][1], kv[0][1])):
         if set(v) != {"plain", "coast"}:
@@ -162,8 +156,8 @@ def runs_report(csv_path: Path, out: Path):
         abs_es = max(abs(float(a[f"{e}_eps_s"]) - float(b[f"{e}_eps_s"])) for e in ("lo", "hi")
                      if a[f"{e}_eps_s"] and b[f"{e}_eps_s"])
         per_sample = abs_es / float(b["sample_strain"]) if b.get("sample_strain") else None
-        worst["sample"] = max(worst.get("sample", 0.0), per_sample or 0.0)
-        worst.update(ec=max(worst["ec"], dec), es=max(worst["es"], des), same=worst["same"] + same, n=worst["n"] + 1)
+        worst.update(ec=max(worst["ec"], dec), es=max(worst["es"], des), sample=max(worst["sample"], per_sample or 0.0),
+                     same=worst["same"] + same, n=worst["n"] + 1)
         ratio = float(b["path_s"]) / float(a["path_s"])
         ratios.append(ratio)
         ebT = float(b["eps_b_thick"])
@@ -175,7 +169,7 @@ def runs_report(csv_path: Path, out: Path):
     if worst["n"]:
         lines += ["", f"{worst['same']} of {worst['n']} cases keep both outcomes; largest eps_c difference "
                       f"{worst['ec']:.1e}, largest eps_s difference {worst['es']:.1e} (relative; "
-                      f"{worst.get('sample', 0.0):.2g} of a sample spacing); path time coast / "
+                      f"{worst['sample']:.2g} of a sample spacing); path time coast / "
                       f"plain: median {statistics.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f})."]
     write_markdown(out / "bench_coast_runs.md", lines)
 
@@ -183,24 +177,11 @@ def runs_report(csv_path: Path, out: Path):
 def searches_main(args):
     import beadchain as bc
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     p0 = bc.Protocol()
-    variants = [("default (coast)", p0), ("no coast", p0.replace(coast_rate_factor=None))]
-    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["0.015,0.09", "0.02,0.1"])]
-    csv_path = out / "bench_coast_searches.csv"
-    side_by_side(csv_path, out / "bench_coast_searches.jsonl", variants, pairs, args.N or [62], args.repeat,
-                 args.workers, args.tol, Path(args.regimes))
-    searches_report(csv_path, out, args)
-
-
-def searches_report(csv_path: Path, out: Path, args):
-    side_by_side_report(
-        csv_path, out / "bench_coast_searches",
-        f"Each pair's default D* search (coasting approach path) and the same search with coast_rate_factor None, "
-        f"alternating, fresh caches, tol {args.tol:g}, {args.workers} workers, {os.cpu_count()} cores. "
-        "`ref`: the converged reference of regimes.csv.",
-        base="no coast", title="approach path: plain against coasting")
+    run_and_report(args, Path(args.out) / "bench_coast_searches",
+                   [("default (coast)", p0), ("no coast", p0.replace(coast_rate_factor=None))],
+                   "Each pair's default D* search (coasting approach path) and the same search with coast_rate_factor None",
+                   base="no coast", title="approach path: plain against coasting")
 
 
 def main():
@@ -213,12 +194,7 @@ def main():
     r.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     r.add_argument("--out", default="results/bench_coast")
     s = sub.add_parser("searches", help="the default search against the same without the coast")
-    s.add_argument("--N", type=int, action="append", default=None)
-    s.add_argument("--pair", action="append", default=None, help="t,T (repeatable) [default: 0.015,0.09 and 0.02,0.1]")
-    s.add_argument("--repeat", type=int, default=1)
-    s.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    s.add_argument("--tol", type=float, default=1e-4)
-    s.add_argument("--regimes", default="data/results/regimes.csv", help="where the converged references are")
+    add_options(s)
     s.add_argument("--out", default="results/bench_coast")
     args = ap.parse_args()
     (runs_main if args.what == "runs" else searches_main)(args)

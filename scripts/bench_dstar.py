@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 
 from _csvrows import append_rows, regime_pairs
-from _fresh import fresh_caches
+from _fresh import fresh_search
 from _report import pyplot, write_markdown
 
 GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
@@ -58,7 +58,6 @@ def main():
     Ns = args.N or [2, 4, 62]
 
     import beadchain as bc
-    from beadchain.search.dstar import Pair, find_dstar
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -95,9 +94,8 @@ def main():
         last = {}
         for _ in range(args.repeat):
             for mode, early in modes:  # alternating: both see the same machine load
-                with fresh_caches():  # nothing reused between repeats
-                    res = find_dstar(Pair(t, T, N), tol=args.tol, workers=args.workers,
-                                     protocol=bc.Protocol(protocol=args.protocol), cache=None, decide_early=early)
+                res = fresh_search(t, T, N, bc.Protocol(protocol=args.protocol), args.tol, args.workers,
+                                   decide_early=early)  # nothing reused between repeats
                 walls[mode].append(res.wall_s)
                 last[mode] = res
                 print(f"N={N} ({t}, {T}) {mode}: D*={res.dstar:.6f} +- {res.err:.1e} {res.status} "

@@ -15,7 +15,6 @@ Writes dt_check.csv and dt_check.md into --out (a case already there is not run 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -46,12 +45,7 @@ def main():
     csv_path = out / "dt_check.csv"
     rows = read_rows(csv_path)
     done = {case_key(r) for r in rows}
-    cases = final_brackets(args.jsonl)  # the last search of each case
-    if args.regimes:
-        for r in read_rows(Path(args.regimes)):
-            if r.get("final_protocol") and case_key(r) not in cases:
-                cases[case_key(r)] = dict(dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]),
-                                          protocol=json.loads(r["final_protocol"]))
+    cases = final_brackets(args.jsonl, args.regimes)  # the last search of each case
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for (N, t, T), rec in sorted(cases.items(), key=lambda kv: (kv[0][0], kv[0][2] / kv[0][1])):
             if (N, t, T) in done:

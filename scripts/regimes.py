@@ -26,7 +26,7 @@ import os
 from pathlib import Path
 
 from _csvrows import append_rows, case_key
-from _fresh import fresh_caches
+from _fresh import fresh_search
 
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
 PAIRS = [
@@ -39,14 +39,6 @@ FIELDS = ["N", "t", "T", "ratio", "sum", "dstar", "err", "status", "lo", "hi", "
           "ref_dstar", "ref_err", "ref_status", "ref_lo", "ref_hi", "ref_runs", "ref_wall_s",
           "diff", "within_1e-4", "within_err", "ref_push", "ref_rate_factor", "ref_final_push", "ref_final_rate_factor",
           "superseded_ref_dstar", "final_protocol"]
-
-
-def search(t, T, N, protocol, tol, workers, guess=None, spread=None):
-    from beadchain.search.dstar import Pair, find_dstar
-
-    with fresh_caches() as cache:  # nothing reused between searches
-        return find_dstar(Pair(t, T, N), tol=tol, protocol=protocol, workers=workers, cache=cache / "runs.jsonl",
-                          guess=guess, spread=spread)
 
 
 def main():
@@ -126,7 +118,7 @@ def main():
                     continue
                 row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), sum=round(t + T, 6))
                 try:
-                    d = search(t, T, N, bc.Protocol(), 1e-4, args.workers)
+                    d = fresh_search(t, T, N, bc.Protocol(), 1e-4, args.workers, runs_file=True)
                     row.update(dstar=d.dstar, err=d.err, status=d.status, lo=d.lo, hi=d.hi, runs=len(d.runs),
                                wall_s=round(d.wall_s, 1), clean=int(d.clean), final_push=d.protocol["push"],
                                final_rate_factor=d.protocol["rate_factor"], levels=len(d.levels),
@@ -168,7 +160,8 @@ def reference(t, T, N, dstar, err, workers, start=None) -> dict:
 
     slow = reference_protocol(start)
     try:
-        r = search(t, T, N, slow, 5e-5, workers, guess=dstar, spread=min(0.1, max(2.0 * err / dstar, 5e-4)))
+        r = fresh_search(t, T, N, slow, 5e-5, workers, runs_file=True, guess=dstar,
+                         spread=min(0.1, max(2.0 * err / dstar, 5e-4)))
     except BeadchainError as exc:
         return dict(ref_status="error: " + " ".join(str(exc).split())[:200])
     started = dict(ref_push=slow.push, ref_rate_factor=slow.rate_factor, ref_final_push=r.protocol["push"],

@@ -81,6 +81,7 @@ class DynamicDriver(Driver):
         self.switch_step: Optional[int] = None  # where the rate after contact began, and its strain
         self.switch_eps: Optional[float] = None
         self._far = False
+        self._coast = None if num.coast_rate is None else "before"  # the approach path's coast (advance_far)
         self.lmp = new_instance()
         self.lmp.file(str(self.paths["input"]))
 
@@ -135,7 +136,6 @@ class DynamicDriver(Driver):
             n_checks = max(1, num.max_steps // num.check_every)
             self._far_every = num.check_every * max(1, math.ceil(n_checks / MAX_STATES))
             self._far = True
-            self._coast = None if num.coast_rate is None else "before"
         steps = self._far_every
         if self._coast == "before" and self.eps >= num.coast_from:
             self._drive(num.coast_rate, "coasting")
@@ -156,9 +156,8 @@ class DynamicDriver(Driver):
         self._coast = phase
 
     def on_plain_path(self) -> bool:
-        coast = getattr(self, "_coast", None)
-        return coast in (None, "before") or (
-            coast == "settling" and self.eps >= self._coast_end + self.num.coast_settled - self.num.coast_to)
+        return self._coast in (None, "before") or (
+            self._coast == "settling" and self.eps >= self._coast_end + self.num.coast_settled - self.num.coast_to)
 
     def series(self) -> np.ndarray:
         return read_series(self.paths["series"])
