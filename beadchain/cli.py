@@ -19,6 +19,7 @@ from ._version import __version__
 from .model import theory
 from .errors import BeadchainError
 from .model.scene import PROTOCOLS, Protocol, Scene
+from .search.start import FAST_BANDS, first_settings
 
 
 def _fmt(x) -> str:
@@ -45,7 +46,7 @@ def scene_options(with_D: bool = True):
             click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Hertz contact modulus E_c in units of Young's modulus E (hard-contact limit: large)."),
             click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Damped dynamics, or quasi-static minimisation at each strain step."),
             click.option("--rate", type=float, default=None, help="Strain rate d(eps)/dt in units of sqrt(E/rho)/L. [default: from --rate-factor]"),
-            click.option("--rate-factor", type=float, default=Protocol.rate_factor, show_default=True, help="Default rate: this many thin-beam buckling strains per radian of the thin beam's slowest bending oscillation."),
+            click.option("--rate-factor", type=float, default=None, help=f"Default rate: this many thin-beam buckling strains per radian of the thin beam's slowest bending oscillation. [default: {Protocol.rate_factor:g}; `dstar` and `sweep` start at " + _bands() + " (measured to hold there; their rate check shows it on every case)]"),
             click.option("--gamma", type=float, default=None, help="Viscous damping rate gamma (force -gamma m v) in units of sqrt(E/rho)/L. [default: from --damping-ratio]"),
             click.option("--damping-ratio", type=float, default=Protocol.damping_ratio, show_default=True, help="Default gamma = 2 x this x the thin beam's slowest bending frequency (1 = critical)."),
             click.option("--dt-factor", type=float, default=Protocol.dt_factor, show_default=True, help="Timestep as a fraction of the stable limit 2/omega_max of the stiffest mode, in (0, 1]."),
@@ -64,9 +65,17 @@ def scene_options(with_D: bool = True):
     return deco
 
 
+def _bands() -> str:
+    return "; ".join(f"{rf:g} for N = {n} at {lo:g} <= T/t <= {hi:g}" for n, lo, hi, rf in FAST_BANDS)
+
+
 def build_scene(kw: dict, D=None) -> Scene:
+    """The Scene of the options; an unset --rate-factor is Protocol's default (``dstar`` and
+    ``sweep`` then start from :func:`beadchain.search.start.first_settings` instead)."""
+    rate_factor = kw.pop("rate_factor")
     proto = Protocol(
-        rate=kw.pop("rate"), rate_factor=kw.pop("rate_factor"), gamma=kw.pop("gamma"),
+        rate=kw.pop("rate"), rate_factor=Protocol.rate_factor if rate_factor is None else rate_factor,
+        gamma=kw.pop("gamma"),
         damping_ratio=kw.pop("damping_ratio"), dt_factor=kw.pop("dt_factor"), eps_max=kw.pop("eps_max"),
         push=kw.pop("push"), check_strain=kw.pop("check_strain"), max_steps=kw.pop("max_steps"),
         wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"), force_tol=kw.pop("force_tol"),
@@ -223,8 +232,11 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
     from .search.bisect import cap_workers
 
     try:
+        rate_given = kw["rate"] is not None or kw["rate_factor"] is not None
         scene = build_scene(kw, D=kw["t"] + kw["T"])
         scene = scene.with_protocol(coast_rate_factor=None if no_coast else coast_rate_factor)
+        if not rate_given:
+            scene = scene.replace(protocol=first_settings(scene.t, scene.T, scene.N, scene.protocol))
         workers = cap_workers(workers, note=lambda m: click.echo(m, err=True))
         cache = None if no_cache else (cache_path or default_cache_path())
 
@@ -278,7 +290,7 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D for each task.")
 @click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Contact modulus.")
 @click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Protocol of every run.")
-@click.option("--rate-factor", type=float, default=Protocol.rate_factor, show_default=True, help="See `beadchain run --help`.")
+@click.option("--rate-factor", type=float, default=None, help="Strain rate of every task's first settings, as in `beadchain run --help`. [default: as `beadchain dstar`: " + f"{Protocol.rate_factor:g}; " + _bands() + "]")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="Run cache shared by the tasks. [default: beside the database]")
 @click.option("--progress/--no-progress", default=True, help="Progress bar on stderr (tasks done, running, ETA).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary and every task of the database as one JSON object.")
@@ -297,9 +309,9 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
         pairs = read_pairs(pairs_file) if pairs_file else parse_grid(grid, max_sum)
         if max_sum is not None:
             pairs = [p for p in pairs if p[0] + p[1] < max_sum]
-        proto = Protocol(protocol=protocol, rate_factor=rate_factor)
+        proto = Protocol(protocol=protocol, rate_factor=Protocol.rate_factor if rate_factor is None else rate_factor)
         cache = cache_path or str(Path(db_path).with_suffix(".runs.jsonl"))
-        tasks = make_tasks(pairs, Ns, tol, proto, Ec, cache)
+        tasks = make_tasks(pairs, Ns, tol, proto, Ec, cache, first_rate_by_regime=rate_factor is None)
         summary = run_sweep(tasks, db_path, workers=workers, scheduler=scheduler, progress=progress)
     except BeadchainError as exc:
         _fail(exc)

@@ -94,7 +94,8 @@ def main():
         last = {}
         for _ in range(args.repeat):
             for mode, early in modes:  # alternating: both see the same machine load
-                res = fresh_search(t, T, N, bc.Protocol(protocol=args.protocol), args.tol, args.workers,
+                res = fresh_search(t, T, N, None if args.protocol == "dynamic" else bc.Protocol(protocol=args.protocol),
+                                   args.tol, args.workers,
                                    decide_early=early)  # nothing reused between repeats
                 walls[mode].append(res.wall_s)
                 last[mode] = res

@@ -118,7 +118,7 @@ def main():
                     continue
                 row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), sum=round(t + T, 6))
                 try:
-                    d = fresh_search(t, T, N, bc.Protocol(), 1e-4, args.workers, runs_file=True)
+                    d = fresh_search(t, T, N, None, 1e-4, args.workers, runs_file=True)  # as `beadchain dstar`
                     row.update(dstar=d.dstar, err=d.err, status=d.status, lo=d.lo, hi=d.hi, runs=len(d.runs),
                                wall_s=round(d.wall_s, 1), clean=int(d.clean), final_push=d.protocol["push"],
                                final_rate_factor=d.protocol["rate_factor"], levels=len(d.levels),

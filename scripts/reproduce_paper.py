@@ -48,9 +48,9 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N, search_workers: in
 
     protocol = bc.Protocol()
     cache = str(out / "runs.jsonl")
-    tasks = (make_tasks(_pairs("paper_n2_n4.csv"), [2, 4], tol, protocol, 1e4, cache)
-             + make_tasks(_pairs("paper_n62.csv"), [62], tol, protocol, 1e4, cache)
-             + make_tasks(_pairs("nconv.csv"), list(nconv_N), tol, protocol, 1e4, cache))
+    tasks = (make_tasks(_pairs("paper_n2_n4.csv"), [2, 4], tol, protocol, 1e4, cache, first_rate_by_regime=True)
+             + make_tasks(_pairs("paper_n62.csv"), [62], tol, protocol, 1e4, cache, first_rate_by_regime=True)
+             + make_tasks(_pairs("nconv.csv"), list(nconv_N), tol, protocol, 1e4, cache, first_rate_by_regime=True))
     seen, unique = set(), []
     for task in tasks:
         if task["key"] not in seen:

@@ -4,6 +4,7 @@ import pytest
 import beadchain as bc
 from beadchain.model.scene import Protocol
 from beadchain.search.dstar import Pair, Searcher, find_dstar
+from beadchain.search.start import first_settings
 from beadchain.errors import SearchError
 
 
@@ -220,7 +221,7 @@ def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path
     # the default settings and the push / 10 check: one path each (at N = 2 the imperfection / 10
     # check is the same run as the default one: Scene.equivalent); the push check's computed ahead,
     # in the first round, while the default's path ran
-    push_scene = Pair(0.026, 0.072, 2).at(a.dstar, Protocol(push=Protocol().push / 10))
+    push_scene = Pair(0.026, 0.072, 2).at(a.dstar, first_settings(0.026, 0.072, 2).replace(push=Protocol().push / 10))
     assert ev.paths_ahead == [approach.key(push_scene)]
     assert len(ev._approached) >= 2 and set(ev.paths_ahead) <= set(ev._approached) and not ev._pending
     assert len(list((tmp_path / "shared").glob("approach-*.npz"))) == len(ev._approached)

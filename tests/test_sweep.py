@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import beadchain as bc
+from beadchain.search.start import start_rate_factor
 from beadchain.study.sweep import connect, fit_lambda, make_tasks, parse_grid, read_rows, write_row
 
 PAIRS = [(0.02, 0.04), (0.02, 0.05), (0.03, 0.04), (0.03, 0.05)]
@@ -145,7 +146,9 @@ def test_local_cluster_sweep_resumes_after_kill(tmp_path):
     assert all(r["status"] == "ok" and r["outcome_lo"] == "thick" and r["outcome_hi"] == "thin" for r in rows)
     assert all(r["lammps_version"] and r["beadchain_version"] == bc.__version__ for r in rows)
     # the settings each search ended on are kept (the shape runs at the bracket ends use them)
-    assert all(json.loads(r["final_protocol"])["rate_factor"] <= bc.Protocol().rate_factor for r in rows)
+    # each task starts from its regime's first settings (N = 2 at T/t >= 2: rate_factor 0.16) and
+    # never ends faster than it started
+    assert all(json.loads(r["final_protocol"])["rate_factor"] <= start_rate_factor(r["t"], r["T"], r["N"]) for r in rows)
     again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert "4 already finished, 0 run now" in again.stdout
 
@@ -199,7 +202,8 @@ def test_export_csv_and_sweep_json(tmp_path):
     ok = [x for x in rows if x["dstar"]]
     assert len(rows) == 2 and float(ok[0]["lambda"]) == pytest.approx(0.0725 / 0.06)
     # a sweep whose one task is finished runs nothing and lists the database: as JSON and as a table
-    key = make_tasks([(0.02, 0.04)], [2], 1e-4, bc.Protocol(), 1e4, None)[0]["key"]
+    # (the CLI without --rate-factor starts each task from its regime's first settings)
+    key = make_tasks([(0.02, 0.04)], [2], 1e-4, bc.Protocol(), 1e4, None, first_rate_by_regime=True)[0]["key"]
     conn = connect(db)
     write_row(conn, dict(fake_row(3, 0.02, 0.04), task_key=key, dstar=0.0726, err=5e-5))
     conn.close()

@@ -21,6 +21,7 @@ from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
 from ..model.scene import Protocol, Scene
 from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401  (re-exported)
+from .start import first_settings
 
 CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
 
@@ -224,6 +225,10 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     (:mod:`beadchain.search.convergence`), refining the settings and searching on until every
     check holds.  ``verify=False`` skips the checks (the result says so).
 
+    ``protocol`` None starts from the settings measured to be fastest for the pair's regime
+    (:func:`beadchain.search.start.first_settings`: the default Protocol, with a faster first
+    rate where its rate check has been measured to hold); a Protocol is used as given.
+
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
     of runs, not the bracket.  ``decide_early`` (default) ends thin-side runs as soon as the thin
     beam's snap is certain (:class:`Protocol`); the ``early`` check runs the bracket's thin end
@@ -232,7 +237,9 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     if not isinstance(pair, Pair):
         raise ParameterError("pair", pair, "must be a beadchain.Pair(t, T, N, Ec)")
     t, T, N = pair.t, pair.T, pair.N
-    protocol = (protocol or Protocol()).replace(decide_early=decide_early)
+    if protocol is not None and not isinstance(protocol, Protocol):
+        raise ParameterError("protocol", protocol, "must be a beadchain.Protocol or None")
+    protocol = (protocol or first_settings(t, T, N)).replace(decide_early=decide_early)
     pair.at(t + T, protocol)  # validates the protocol
     dmin = 0.5 * (t + T) * (1.0 + 1e-6)
     check_tol(tol, dmin)

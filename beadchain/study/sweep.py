@@ -250,16 +250,21 @@ def run_task(task: dict) -> dict:
 
 
 def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: Protocol, Ec: float,
-               cache: Optional[str]) -> List[dict]:
+               cache: Optional[str], first_rate_by_regime: bool = False) -> List[dict]:
+    """One task per (t, T) and N.  ``first_rate_by_regime``: each task starts from
+    ``first_settings(t, T, N, protocol)`` (the rate the search starts at where it was measured
+    to hold, :mod:`beadchain.search.start`), as ``beadchain dstar`` does without a rate."""
     from ..search.bisect import check_tol
+    from ..search.start import first_settings
 
     tasks = []
     for N in Ns:
         for t, T in pairs:
-            Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=protocol)  # validate before anything runs
+            p = first_settings(t, T, N, protocol) if first_rate_by_regime else protocol
+            Scene(t=t, T=T, N=N, D=t + T, Ec=Ec, protocol=p)  # validate before anything runs
             check_tol(tol, 0.5 * (t + T))
-            tasks.append(dict(key=task_key(t, T, N, Ec, tol, protocol), t=t, T=T, N=N, Ec=Ec, tol=tol,
-                              protocol=asdict(protocol), cache=cache))
+            tasks.append(dict(key=task_key(t, T, N, Ec, tol, p), t=t, T=T, N=N, Ec=Ec, tol=tol,
+                              protocol=asdict(p), cache=cache))
     return tasks
 
 
