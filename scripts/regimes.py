@@ -5,7 +5,8 @@ converged search of the same pair.
     python scripts/regimes.py [--out data/results] [--N 2 --N 4 --N 62] [--workers 2] [--only-default]
 
 Per (t, T, N):
-- default: `find_dstar` at the default protocol and tol 1e-4, verified as always (push / 10,
+- default: `find_dstar` as `beadchain dstar` runs it (protocol None: the first settings by
+  regime, beadchain/search/start.py) and tol 1e-4, verified as always (push / 10,
   rate / 4, imperfection / 10 at the final bracket), fresh caches, --workers processes;
 - converged: a slow search at push / 10, rate / 4 and the default imperfection, tol 5e-5,
   verified in turn (so its checks run push / 100, rate / 16, imperfection / 10): push
@@ -49,6 +50,10 @@ def main():
     ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable); default: the regime set")
     ap.add_argument("--only-default", action="store_true", help="skip the converged reference")
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--redo-default", action="store_true",
+                    help="search the default again for the rows of --N / --pair that have one (for example after a "
+                         "change of the default settings), keeping their converged reference; diff and within_* are "
+                         "then against that reference")
     ap.add_argument("--fill-refs", action="store_true",
                     help="only compute the converged reference of rows (of --N / --pair) that have a default but none")
     ap.add_argument("--beyond-final", action="store_true",
@@ -114,9 +119,10 @@ def main():
     elif not args.report_only:
         for N in Ns:
             for t, T in pairs:
-                if (N, t, T) in done:
+                again = args.redo_default and (N, t, T) in done
+                if (N, t, T) in done and not again:
                     continue
-                row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), sum=round(t + T, 6))
+                row = dict(done[(N, t, T)]) if again else dict(N=N, t=t, T=T, ratio=round(T / t, 4), sum=round(t + T, 6))
                 try:
                     d = fresh_search(t, T, N, None, 1e-4, args.workers, runs_file=True)  # as `beadchain dstar`
                     row.update(dstar=d.dstar, err=d.err, status=d.status, lo=d.lo, hi=d.hi, runs=len(d.runs),
@@ -126,6 +132,16 @@ def main():
                 except BeadchainError as exc:
                     row.update(status="error: " + " ".join(str(exc).split())[:200])
                 print(json.dumps(row), flush=True)
+                if again and str(row.get("status", "")).startswith("error"):
+                    continue  # the row keeps its earlier default; the log line above says why
+                if again:  # the reference stands; the default is compared with it again
+                    if row.get("ref_dstar") not in (None, "") and row.get("dstar") not in (None, ""):
+                        diff = float(row["dstar"]) - float(row["ref_dstar"])
+                        row.update(diff=diff, **{"within_1e-4": int(abs(diff) <= 1e-4),
+                                                 "within_err": int(abs(diff) <= float(row["err"]))})
+                    done[(N, t, T)] = row
+                    rewrite(csv_path, done)
+                    continue
                 if not args.only_default and "dstar" in row:
                     row.update(reference(t, T, N, row["dstar"], row["err"], args.workers))
                     print(json.dumps(row), flush=True)
@@ -204,7 +220,9 @@ def write_report(csv_path: Path, md_path: Path):
     standard = reference_protocol()
     lines = ["# Default D* against a slow converged search, by regime", "",
              "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
-             "caches. Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
+             "caches, from the first settings by regime (`beadchain dstar` without a rate: rate_factor 0.16 or 0.32 "
+             "in the bands of beadchain/search/start.py, 0.08 elsewhere; rows made before them started at 0.08, "
+             "the column `default ended at` shows where each ended). Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
              "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
              f"A reference starts at push / 10 and rate / 4 of the default protocol "
              f"({_settings(standard.push, standard.rate_factor)}), or, where the "
