@@ -10,14 +10,16 @@ refines it, as from any start).  Measured with ``scripts/bench_first_rate.py --s
 README section "The first rate by regime, side by side"), at the regime benchmark's pairs and
 the paper sweep's with large T/t:
 
-- N = 2, 2 <= T/t <= 8 (9 pairs): from 0.16 every check held and the D* lay within 3e-5 of the
-  search from 0.08 (the same bracket at the 7 regime pairs); at T/t <= 1.67 (8 pairs) the push or
-  rate check flipped at every one, and from 0.32 at 3 of 4 pairs with T/t 2-4;
-- N = 4, 4 <= T/t <= 7 (5 pairs): from 0.16 the same; at T/t 2-3 and 8 checks flipped, and from
-  0.32 at all four regime pairs with T/t 4-6;
+- N = 2, 2 <= T/t <= 8 (9 pairs): from 0.16 every check held and the bracket was that of the
+  search from 0.08; at T/t <= 1.67 (8 pairs) the push or rate check flipped at every one, and
+  from 0.32 at 3 of 4 pairs with T/t 2-4;
+- N = 4, 4 <= T/t <= 7 (5 pairs): from 0.16 the same; at T/t 2-3, 8 and 10 checks flipped, and
+  from 0.32 at all four regime pairs with T/t 4-6;
 - N = 62, 4 <= T/t <= 6 (4 pairs): from 0.32 every check held (the rate check moved D* within
-  tol / 2 at one), within 2.6e-5 of the converged references at T/t 5 and 6; at T/t 2.77 and 3
-  checks flipped, and from 0.64 at T/t 5 and 6.
+  tol / 2 at one), within 2.5e-5 of the converged references at T/t 5 and 6; at T/t 2.77 and 3
+  checks flipped, and from 0.64 at T/t 5 and 6.  Which checks flip depends on where the
+  bracket falls: searched with one worker in the paper sweep, (0.025, 0.1) refined to 0.08
+  (still faster than from 0.08).
 
 Outside these bands (and for other N) the search starts at Protocol's default, where the regime
 benchmark was measured.
