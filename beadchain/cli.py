@@ -232,10 +232,10 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
     from .search.bisect import cap_workers
 
     try:
-        rate_given = kw["rate"] is not None or kw["rate_factor"] is not None
+        by_regime = kw["rate_factor"] is None  # (first_settings leaves an explicit --rate as given)
         scene = build_scene(kw, D=kw["t"] + kw["T"])
         scene = scene.with_protocol(coast_rate_factor=None if no_coast else coast_rate_factor)
-        if not rate_given:
+        if by_regime:
             scene = scene.replace(protocol=first_settings(scene.t, scene.T, scene.N, scene.protocol))
         workers = cap_workers(workers, note=lambda m: click.echo(m, err=True))
         cache = None if no_cache else (cache_path or default_cache_path())

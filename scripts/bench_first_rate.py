@@ -40,6 +40,7 @@ def main():
     import beadchain as bc
     from beadchain.search.start import start_rate_factor
 
+    base = bc.Protocol()
     Ns = args.N or [62]
     if args.start is not None and args.pair is None:
         ap.error("--start needs --pair")
@@ -47,9 +48,8 @@ def main():
         if len(Ns) != 1:
             ap.error("give one --N, or --pair for several")
         pairs = sorted({(t, T) for (N, t, T) in regime_pairs(Path(args.regimes), Ns)
-                        if start_rate_factor(t, T, N) != bc.Protocol().rate_factor})
+                        if start_rate_factor(t, T, N) != base.rate_factor})
         args.pair = [f"{t},{T}" for t, T in pairs]
-    base = bc.Protocol()
     if args.start is None:
         variants = [(BY_REGIME, None), ("0.08 throughout", base)]
         what = "Each pair's D* search from the first settings by regime (`beadchain dstar` without a rate)"

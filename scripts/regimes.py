@@ -136,9 +136,7 @@ def main():
                     continue  # the row keeps its earlier default; the log line above says why
                 if again:  # the reference stands; the default is compared with it again
                     if row.get("ref_dstar") not in (None, "") and row.get("dstar") not in (None, ""):
-                        diff = float(row["dstar"]) - float(row["ref_dstar"])
-                        row.update(diff=diff, **{"within_1e-4": int(abs(diff) <= 1e-4),
-                                                 "within_err": int(abs(diff) <= float(row["err"]))})
+                        row.update(compare(float(row["dstar"]), float(row["err"]), float(row["ref_dstar"])))
                     done[(N, t, T)] = row
                     rewrite(csv_path, done)
                     continue
@@ -182,10 +180,15 @@ def reference(t, T, N, dstar, err, workers, start=None) -> dict:
         return dict(ref_status="error: " + " ".join(str(exc).split())[:200])
     started = dict(ref_push=slow.push, ref_rate_factor=slow.rate_factor, ref_final_push=r.protocol["push"],
                    ref_final_rate_factor=r.protocol["rate_factor"])
-    diff = dstar - r.dstar
     return dict(ref_dstar=r.dstar, ref_err=r.err, ref_status=r.status, ref_lo=r.lo, ref_hi=r.hi,
-                ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1), diff=diff, **started,
-                **{"within_1e-4": int(abs(diff) <= 1e-4), "within_err": int(abs(diff) <= err)})
+                ref_runs=len(r.runs), ref_wall_s=round(r.wall_s, 1), **started, **compare(dstar, err, r.dstar))
+
+
+def compare(dstar: float, err: float, ref_dstar: float) -> dict:
+    """A default (dstar, err) against its reference: diff = default - reference, and whether it
+    lies within 1e-4 and within err."""
+    diff = dstar - ref_dstar
+    return {"diff": diff, "within_1e-4": int(abs(diff) <= 1e-4), "within_err": int(abs(diff) <= err)}
 
 
 def rewrite(csv_path: Path, rows: dict):
@@ -217,11 +220,15 @@ def write_report(csv_path: Path, md_path: Path):
     with open(csv_path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     rows.sort(key=lambda r: (int(r["N"]), float(r["ratio"]), float(r["sum"])))
+    import beadchain as bc
+    from beadchain.search.start import FAST_BANDS
+
     standard = reference_protocol()
     lines = ["# Default D* against a slow converged search, by regime", "",
              "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
-             "caches, from the first settings by regime (`beadchain dstar` without a rate: rate_factor 0.16 or 0.32 "
-             "in the bands of beadchain/search/start.py, 0.08 elsewhere; rows made before them started at 0.08, "
+             "caches, from the first settings by regime (`beadchain dstar` without a rate: rate_factor "
+             f"{' or '.join(sorted({f'{rf:g}' for *_, rf in FAST_BANDS}))} in the bands of beadchain/search/start.py, "
+             f"{bc.Protocol().rate_factor:g} elsewhere; rows made before them started at {bc.Protocol().rate_factor:g}, "
              "the column `default ended at` shows where each ended). Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
              "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
              f"A reference starts at push / 10 and rate / 4 of the default protocol "
