@@ -15,6 +15,7 @@ Stages (each resumes: the sweep's SQLite database and the shape records in --out
   3. shapes  both bracket ends of every N = 2, 4 and 62 D* run again in full with a trajectory:
              each beam's shape just before its snap (symmetric / asymmetric) and eps_s over
              Pandey's 6.73 tau^2 -> shapes.csv, shapes.md, shapes.jsonl, snap_shapes_n62 / _n4 figures.
+             A record is run again when its row's bracket or its shape runs' rate changed.
   4. nconv   lambda_N at the pairs of data/pairs/nconv.csv -> lambda_vs_N.csv, its
              extrapolation to N -> infinity (lambda_vs_N.json) and the figure lambda_vs_N.
 Wall times per stage go to reproduce.md.  --report-only skips the computing of stages 1 and 3
@@ -223,24 +224,51 @@ def legacy_protocol(row: dict, cache: Path):
     return json.dumps(p, sort_keys=True)
 
 
+def shape_is_current(rec: dict, row: dict) -> bool:
+    """Whether a shape record was made at the ends of the sweep row's bracket as it stands, at the
+    rate its shape runs use now (beadchain.study.shapes.shape_protocol)."""
+    from beadchain.study.shapes import shape_protocol
+
+    if not all(rec.get(f"D_{end}") is not None and row.get(end) is not None
+               and abs(float(rec[f"D_{end}"]) - float(row[end])) <= 1e-12 for end in ("lo", "hi")):
+        return False
+    if not row.get("final_protocol"):
+        return True  # a legacy row: its settings come from the run cache (legacy_protocol)
+    q = shape_protocol(row)
+    if rec.get("rate_factor") != q.rate_factor:
+        return False
+    if "approach_rate_factor" not in rec:  # a record from before that column: made at the same bracket
+        return True
+    a, b = rec["approach_rate_factor"], q.approach_rate_factor
+    return (a if a is not None else rec["rate_factor"]) == (b if b is not None else q.rate_factor)
+
+
+def _shape_rate(row: dict) -> str:
+    from beadchain.study.shapes import shape_protocol
+
+    return f"{shape_protocol(row).rate_factor:g}" if row.get("final_protocol") else "as recorded"
+
+
 def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
     from beadchain.analysis.plots import shape_figures
     from beadchain.errors import BeadchainError
-    from beadchain.study.shapes import snap_shapes
+    from beadchain.study.shapes import SHAPE_MAX_RATE_FACTOR, snap_shapes
 
     rec_path = out / "shapes.jsonl"
-    done = {}
+    done = {}  # (N, t, T) -> the latest record (a later line replaces an earlier one)
     if rec_path.exists():
         for line in rec_path.read_text().splitlines():
             r = json.loads(line)
-            done[(r["N"], r["t"], r["T"], r["dstar"])] = r
+            done[(r["N"], r["t"], r["T"])] = r
     rows = [r for r in _rows(out, Ns) if r["status"] == "ok"]
+    by_pair = {(r["N"], r["t"], r["T"]): r for r in rows}
     wall = 0.0
     def rate(r):  # the cheap ones first: a D* refined to a slow rate has slow shape runs
         return json.loads(r["final_protocol"])["rate_factor"] if r.get("final_protocol") else 1.0
 
     for r in sorted(rows, key=lambda r: (r["N"], -rate(r), r["t"] + r["T"])):
-        if (r["N"], r["t"], r["T"], r["dstar"]) in done or not compute:
+        key = (r["N"], r["t"], r["T"])
+        if (key in done and shape_is_current(done[key], r)) or not compute:
             continue
         if not r.get("final_protocol"):
             r = dict(r, final_protocol=legacy_protocol(r, out / "runs.jsonl"))
@@ -254,16 +282,27 @@ def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
             continue
         flat = dict(s.row(), err=r["err"], expected_lo=r["outcome_lo"], expected_hi=r["outcome_hi"])
         wall += s.wall_s
-        with open(rec_path, "a") as fh:
+        with open(rec_path, "a") as fh:  # appended at once: an interrupted stage keeps what it measured
             fh.write(json.dumps(flat) + "\n")
-        done[(r["N"], r["t"], r["T"], r["dstar"])] = flat
+        done[key] = flat
         for f in (out / "shape_runs").glob("*.lammpstrj*"):
             f.unlink()  # the records keep what was measured; trajectories are large
         print(f"shapes: N={flat['N']} ({flat['t']}, {flat['T']}) thick at lo: {flat['thick_shape_lo']}, "
               f"thin at hi: {flat['thin_shape_hi']} ({s.wall_s:.0f} s)")
-    recs = sorted(done.values(), key=lambda r: (r["N"], r["ratio"]))
+    # a record whose sweep row has moved to another bracket since is kept, and named in the report
+    stale = [k for k, rec in done.items() if k in by_pair and not shape_is_current(rec, by_pair[k])]
+    recs = sorted((rec for k, rec in done.items() if k in by_pair), key=lambda r: (r["N"], r["ratio"]))
+    # an end whose shape run did not end as the search's: its snapping beam's columns stay empty
+    # (a slower rate after contact may put D* beyond that end, inside the search's err)
+    turned = []
+    for r in recs:
+        if r["outcome_lo"] != "thick" or r["outcome_hi"] != "thin":
+            turned.append(r)
+            for end, beam, key in (("lo", "thick", "thick_eps_snap_over_pandey"), ("hi", "thin", "thin_eps_snap_over_pandey")):
+                if r[f"outcome_{end}"] != beam:
+                    r.update({key: None, f"{beam}_shape_{end}": None, f"{beam}_anti_over_sym_{end}": None})
     if recs:
-        cols = list(recs[0])
+        cols = list(dict.fromkeys(k for r in recs for k in r))  # records gain columns over time
         with open(out / "shapes.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
             w.writeheader()
@@ -276,10 +315,26 @@ def stage_shapes(out: Path, compute: bool, Ns=PAPER_N):
              "anti/sym: the beam's largest antisymmetric amplitude through the snap over its buckled symmetric "
              "amplitude (label: asymmetric above 0.5); eps_s / 6.73 tau^2: the snap strain over Pandey et al.'s "
              "threshold. Lower end (D < D*): the thick beam snaps; upper end: the thin one. N = 2 has no "
-             "antisymmetric mode.", "",
+             "antisymmetric mode. The runs use the settings each search ended on, in full, with the rate after "
+             f"first contact no faster than rate_factor {SHAPE_MAX_RATE_FACTOR:g} and the approach before it at the "
+             "search's own rate (`beadchain.study.shapes.shape_protocol`: a faster first rate is verified for D*, "
+             "not for the shapes; the column rate_factor is the shape runs' rate after contact).", "",
              "| N | t | T | T/t | lambda | rate_factor | thick at lo: anti/sym | shape | thick eps_s / 6.73 T^2 | "
              "thin at hi: anti/sym | shape | thin eps_s / 6.73 t^2 | outcomes lo, hi |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    if stale:
+        lines[4:4] = ["Not yet run again at the current bracket and rate (the sweep row or the shape runs' settings "
+                      "changed since these shapes were made; `--stage shapes` runs them): " + "; ".join(
+                          f"N = {N} ({t:g}, {T:g}): D* {done[(N, t, T)]['dstar']:.6f}, rate_factor "
+                          f"{done[(N, t, T)]['rate_factor']:g} -> {by_pair[(N, t, T)]['dstar']:.6f}, "
+                          f"{_shape_rate(by_pair[(N, t, T)])}"
+                          for N, t, T in sorted(stale)) + ".", ""]
+    if turned:
+        lines[4:4] = ["At the shape runs' rate an end's outcome differs from the search's (its snapping beam's columns "
+                      "are left empty; the search's own err allows it, the D* at that rate lying beyond the end): "
+                      + "; ".join(f"N = {r['N']} ({r['t']:g}, {r['T']:g}): lo {r['outcome_lo']}, hi {r['outcome_hi']} "
+                                  f"at rate_factor {r['rate_factor']:g} (D* {r['dstar']:.6f} +- {r['err']:.1e})"
+                                  for r in turned) + ".", ""]
     for r in recs:
         lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['ratio']:.3g} | {r['lambda']:.4f} | {r['rate_factor']:g} | "
                      f"{f(r['thick_anti_over_sym_lo'])} | {r['thick_shape_lo'] or '-'} | {f(r['thick_eps_snap_over_pandey'])} | "

@@ -9,7 +9,7 @@ import pytest
 import beadchain as bc
 from beadchain.errors import ParameterError
 from beadchain.study.nconv import extrapolate, fit_power
-from beadchain.study.shapes import final_protocol, snap_shapes
+from beadchain.study.shapes import EndShape, SHAPE_MAX_RATE_FACTOR, SnapShapes, final_protocol, shape_protocol, snap_shapes
 from beadchain.study.sweep import COLUMNS, connect, read_rows, write_row
 
 
@@ -40,6 +40,25 @@ def test_final_protocol_is_required_and_used():
         final_protocol(dict(t=0.02, T=0.03, N=4))
     p = final_protocol(dict(final_protocol=json.dumps(dict(rate_factor=0.005, push=3e-5, decide_early=True))))
     assert (p.rate_factor, p.push, p.decide_early) == (0.005, 3e-5, False)
+
+
+def test_shape_runs_slow_a_fast_first_rate_after_contact_only():
+    fast = shape_protocol(_row(0.015, 0.09, 62, 0.16124, 0.16128, 0.32))
+    assert (fast.rate_factor, fast.approach_rate_factor, fast.decide_early) == (SHAPE_MAX_RATE_FACTOR, 0.32, False)
+    slow = shape_protocol(_row(0.02, 0.03, 62, 0.0736, 0.0737, 0.005))
+    assert (slow.rate_factor, slow.approach_rate_factor) == (0.005, None)  # a refined rate is kept as it is
+    given = json.dumps(dict(asdict(bc.Protocol()), rate=1e-3, rate_factor=0.32))
+    assert shape_protocol(dict(final_protocol=given)).rate == 1e-3  # a rate the user fixed is kept
+
+
+def test_an_end_that_did_not_snap_as_expected_has_no_snapping_shape():
+    beams = {"thin": dict(shape="symmetric", eps_over_pandey=6.5), "thick": dict(shape="symmetric", eps_over_pandey=0.3)}
+    s = SnapShapes(t=0.02, T=0.09, N=4, dstar=0.1426, protocol=asdict(bc.Protocol()), wall_s=1.0, ends=[
+        EndShape("lo", 0.1426, "thick", 0.0175, beams), EndShape("hi", 0.1427, "thick", 0.0175, beams)])
+    row = s.row()
+    assert row["thick_eps_snap_over_pandey"] == 0.3
+    assert row["thin_eps_snap_over_pandey"] is None  # the thick beam snapped at hi: no thin snap to report
+    assert s.snapping("hi") == {}
 
 
 def test_an_old_database_gains_the_final_protocol_column(tmp_path):

@@ -87,3 +87,27 @@ def test_stiff_contact_timestep_and_cost_reported():
 def test_budget_is_a_clear_error():
     with pytest.raises(BudgetExceededError, match="wall-time budget"):
         bc.run(bc.Scene(0.026, 0.072, 62, 0.15, protocol=bc.Protocol(wall_limit=0.5)))
+
+
+def test_a_minimisation_that_stops_at_its_iteration_cap_is_reported(monkeypatch):
+    """The quasi-static driver says when a minimisation ended at the iteration cap above the force
+    tolerance (at N = 62 every one does with the defaults: data/results/bench_qs_minimiser/), and
+    the CLI warns; with the cap the defaults give, a short chain relaxes below the tolerance."""
+    from click.testing import CliRunner
+
+    from beadchain.cli import main
+    from beadchain.engine import quasistatic
+
+    scene = bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(protocol="quasistatic"))
+    relaxed = bc.run(scene)
+    assert relaxed.diagnostics["minimisations"] == relaxed.steps > 10
+    assert relaxed.diagnostics["minimisations_at_cap"] == 0
+    assert bc.RunResult.from_dict(relaxed.to_dict()).diagnostics == relaxed.diagnostics
+    monkeypatch.setattr(quasistatic, "MAX_ITERATIONS", 20)
+    capped = bc.run(scene)
+    assert capped.diagnostics["minimisations_at_cap"] > 0
+    assert capped.diagnostics["largest_fnorm_over_tol"] > 1.0
+    out = CliRunner().invoke(main, ["run", "--t", "0.026", "--T", "0.072", "--N", "2", "--D", "0.10",
+                                   "--protocol", "quasistatic"])
+    assert out.exit_code == 0, out.output
+    assert "minimisations stopped at the iteration cap" in out.stderr

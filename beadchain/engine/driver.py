@@ -95,6 +95,11 @@ class Driver(abc.ABC):
     def strain_record(self) -> StrainRecord:
         """How the frames of the requested dump map to strain."""
 
+    def diagnostics(self) -> dict:
+        """What the run should report besides its outcome about how well its numerics held
+        (empty: nothing to report)."""
+        return {}
+
     def finish_dump(self):
         """Make the requested dump end with the run's last state (the one the outcome was
         decided on); called once the loop has stopped, before the dump is published."""

@@ -174,6 +174,8 @@ def energy_scale(scene: Scene) -> float:
 
 
 QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
+# iterations of one quasi-static minimisation (force evaluations: 4x that)
+QS_MAX_ITERATIONS = 100000
 # a trajectory frame: id mol type x y z (z = 0: MDAnalysis reads 3D) and the bead diameter, full precision
 DUMP_COLUMNS = "id mol type x y z diameter"
 DUMP_MODIFY = "format float %.17g sort id"
@@ -298,7 +300,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         sample=SAMPLE,
         dump_columns=DUMP_COLUMNS,
         dump_modify=DUMP_MODIFY,
-        qs=dict(coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
+        qs=dict(maxiter=QS_MAX_ITERATIONS, coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import QS_COARSE, after_contact, energy_scale, write_frame, write_inputs
+from .inputs import QS_COARSE, QS_MAX_ITERATIONS as MAX_ITERATIONS, after_contact, energy_scale, write_frame, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
 from .result import STATE_CODES
@@ -53,6 +53,11 @@ class QuasiStaticDriver(Driver):
         S = energy_scale(scene)
         self.ftol = scene.protocol.force_tol * S * self.num.push_thin
         self.iterations = 0
+        # minimisations that stopped at the iteration cap above the force tolerance, and the largest
+        # force 2-norm / tolerance they left (at N = 62 every one does: about 20-60 x the default
+        # tolerance, where further iterations no longer change the state; scripts/bench_qs_minimiser.py)
+        self.at_cap = 0
+        self.worst = 0.0
         self.fine = self.num.check_strain
         self.coarse = QS_COARSE * self.num.check_strain
         self.de = self.coarse
@@ -98,12 +103,19 @@ class QuasiStaticDriver(Driver):
         self._set_eps_variable(eps)
 
     def relax(self):
-        n = 100000
-        self.lmp.command(f"minimize 0.0 {self.ftol:.6g} {n} {4 * n}")
+        before = self.lmp.get_thermo("step")
+        self.lmp.command(f"minimize 0.0 {self.ftol:.6g} {MAX_ITERATIONS} {4 * MAX_ITERATIONS}")
         fnorm = self.lmp.get_thermo("fnorm")
         if not np.isfinite(fnorm):
             raise SimulationError(f"minimisation produced a non-finite force norm at eps = {self._eps:.6g}")
         self.iterations += 1
+        if fnorm > self.ftol and self.lmp.get_thermo("step") - before >= MAX_ITERATIONS:
+            self.at_cap += 1
+            self.worst = max(self.worst, float(fnorm / self.ftol))
+
+    def diagnostics(self) -> dict:
+        return dict(minimisations=self.iterations, minimisations_at_cap=self.at_cap,
+                    largest_fnorm_over_tol=round(self.worst, 3))
 
     def remove_push(self):
         if self.pushing:

@@ -25,6 +25,9 @@ class RunResult:
     dt           timestep; dt_limit names the mode that set it
     wall_s       wall time of the run in seconds
     series       samples every check_strain: columns eps, dthin, dthick, contact, state
+    diagnostics  the driver's report on its numerics; quasi-static: minimisations, how many
+                 stopped at the iteration cap above the force tolerance, the largest
+                 force / tolerance they left
     """
 
     scene: Scene
@@ -38,6 +41,7 @@ class RunResult:
     wall_s: float
     numerics: dict = field(default_factory=dict)
     series: Optional[np.ndarray] = field(default=None, repr=False)
+    diagnostics: dict = field(default_factory=dict)  # the driver's report on its numerics (quasi-static: minimisations)
 
     def to_dict(self, series: bool = False) -> dict:
         d = dict(
@@ -51,6 +55,7 @@ class RunResult:
             wall_s=self.wall_s,
             scene=self.scene.to_dict(),
             numerics=self.numerics,
+            diagnostics=self.diagnostics,
         )
         if series and self.series is not None:
             d["series"] = self.series.tolist()
@@ -71,6 +76,7 @@ class RunResult:
             wall_s=d["wall_s"],
             numerics=d.get("numerics", {}),
             series=None if series is None else np.asarray(series),
+            diagnostics=d.get("diagnostics", {}),
         )
 
 

@@ -145,6 +145,7 @@ class LammpsRunner:
             wall_s=time.perf_counter() - start,
             numerics=num.to_dict(),
             series=series,
+            diagnostics=drv.diagnostics(),
         )
 
     def _loop(self, drv: Driver, num: Numerics, start: float):

@@ -10,7 +10,7 @@ At the lower end the thick beam snaps, at the upper end the thin one.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Dict, List, Optional
 
@@ -39,15 +39,19 @@ class SnapShapes:
     wall_s: float
 
     def snapping(self, end: str) -> dict:
-        """The snapping beam's entry at one end: the thick beam at 'lo', the thin one at 'hi'."""
+        """The snapping beam's entry at one end: the thick beam at 'lo', the thin one at 'hi';
+        empty where that end's run did not end so (then no beam of that end is the one the
+        column names)."""
         e = next(x for x in self.ends if x.end == end)
-        return e.beams.get("thick" if end == "lo" else "thin", {})
+        beam = "thick" if end == "lo" else "thin"
+        return e.beams.get(beam, {}) if e.outcome == beam else {}
 
     def row(self) -> dict:
         """One flat row for a CSV: both ends, both beams."""
         r = dict(N=self.N, t=self.t, T=self.T, ratio=self.T / self.t, dstar=self.dstar,
                  **{"lambda": self.dstar / (self.t + self.T)},
-                 rate_factor=self.protocol.get("rate_factor"), push=self.protocol.get("push"), wall_s=self.wall_s)
+                 rate_factor=self.protocol.get("rate_factor"), push=self.protocol.get("push"), wall_s=self.wall_s,
+                 approach_rate_factor=self.protocol.get("approach_rate_factor"))
         for e in self.ends:
             r[f"D_{e.end}"] = e.D
             r[f"outcome_{e.end}"] = e.outcome
@@ -73,9 +77,32 @@ def final_protocol(row: dict) -> Protocol:
     return Protocol(**p)
 
 
+# The fastest rate_factor shape runs use by default: the search's first rate before the first rate by
+# regime (beadchain/search/start.py).  That faster start is verified for D* (its rate check), not for
+# the shapes: at N = 62 (0.015, 0.09) the thin beam's antisymmetric amplitude through its snap, over
+# its symmetric one, is 0.090 at rate_factor 0.32 and 0.587 at 0.08 (data/results/shapes.md).
+SHAPE_MAX_RATE_FACTOR = 0.08
+
+
+def shape_protocol(row: dict) -> Protocol:
+    """The settings of a row's shape runs: its final settings in full, with the rate after first
+    contact no faster than SHAPE_MAX_RATE_FACTOR.  The approach before contact keeps the search's
+    rate, so each run is the search's own up to contact (a rate the user fixed, ``rate``, is kept).
+
+    A slower rate after contact can turn an end whose rate check moved D* by less than tol / 2 (a
+    shift the search's err includes): at N = 4 (0.02, 0.09) the upper end D = 0.1426557 is thin at
+    rate_factor 0.16 and thick at 0.08 and at the rate check's 0.04 after contact; it is the lower
+    end of the bracket the search from 0.08 had found, [0.1426557, 0.1427092]."""
+    p = final_protocol(row)
+    if p.rate is None and p.rate_factor > SHAPE_MAX_RATE_FACTOR:
+        approach = p.approach_rate_factor if p.approach_rate_factor is not None else p.rate_factor
+        p = replace(p, rate_factor=SHAPE_MAX_RATE_FACTOR, approach_rate_factor=approach)
+    return p
+
+
 def snap_shapes(row: dict, out, protocol: Optional[Protocol] = None, every: Optional[int] = None) -> SnapShapes:
     """Run both ends of a sweep row's bracket in full with trajectories (into ``out``) and
-    classify each beam's shape through the snap."""
+    classify each beam's shape through the snap (by default with :func:`shape_protocol`)."""
     import time
 
     from ..analysis.trajectory import PANDEY, Trajectory
@@ -84,7 +111,7 @@ def snap_shapes(row: dict, out, protocol: Optional[Protocol] = None, every: Opti
     if row.get("status", "ok") != "ok" or row.get("lo") is None or row.get("hi") is None:
         raise ParameterError("row", f"t={row.get('t')}, T={row.get('T')}, N={row.get('N')}",
                              "has no finished bracket (status is not 'ok')")
-    protocol = protocol or final_protocol(row)
+    protocol = protocol or shape_protocol(row)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t, T, N = float(row["t"]), float(row["T"]), int(row["N"])
