@@ -195,11 +195,12 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     click.echo(f"steps        {result.steps}")
     click.echo(f"dt           {result.dt:.4g}  (limited by {result.dt_limit})")
     click.echo(f"wall_s       {result.wall_s:.2f}")
-    capped = result.diagnostics.get("minimisations_at_cap", 0)
-    if capped:
-        click.echo(f"warning      {capped} of {result.diagnostics['minimisations']} minimisations stopped at the "
-                   f"iteration cap with the force 2-norm up to {result.diagnostics['largest_fnorm_over_tol']:.3g} x "
-                   "the tolerance (--force-tol): the states there are not relaxed to it", err=True)
+    d = result.diagnostics
+    if d.get("minimisations_above_tol"):
+        click.echo(f"warning      {d['minimisations_above_tol']} of {d['minimisations']} minimisations ended above the "
+                   f"force tolerance (--force-tol), {d['minimisations_at_cap']} of them at the iteration cap, with the "
+                   f"force 2-norm up to {d['largest_fnorm_over_tol']:.3g} x the tolerance: the states there are not "
+                   "relaxed to it", err=True)
 
 
 @main.command("dstar")
@@ -280,11 +281,11 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
                       if lv.get("explained_by_joint_check") else "")
                    + ("; rate and imperfection refined together" if lv.get("joint_refined") else ""))
     click.echo(f"regime    {res.regime}")
-    capped = [r for r in res.runs if r.get("diagnostics", {}).get("minimisations_at_cap")]
-    if capped:
-        worst = max(r["diagnostics"]["largest_fnorm_over_tol"] for r in capped)
-        click.echo(f"warning   in {len(capped)} of {len(res.runs)} runs minimisations stopped at the iteration cap, "
-                   f"with the force 2-norm up to {worst:.3g} x the tolerance (--force-tol)", err=True)
+    loose = [r for r in res.runs if r.get("diagnostics", {}).get("minimisations_above_tol")]
+    if loose:
+        worst = max(r["diagnostics"]["largest_fnorm_over_tol"] for r in loose)
+        click.echo(f"warning   in {len(loose)} of {len(res.runs)} runs minimisations ended above the force tolerance "
+                   f"(--force-tol), with the force 2-norm up to {worst:.3g} x the tolerance", err=True)
     if res.status != "converged":
         click.echo(f"warning   {res.status}: the +- above is the measured spread, not a converged error (see error)", err=True)
 

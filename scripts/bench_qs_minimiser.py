@@ -23,7 +23,8 @@ from pathlib import Path
 
 from _report import write_markdown
 
-FIELDS = ["style", "N", "t", "T", "D", "outcome", "eps_c", "eps_s", "strain_steps", "iterations", "wall_s"]
+FIELDS = ["style", "N", "t", "T", "D", "outcome", "eps_c", "eps_s", "strain_steps", "iterations", "above_tol", "at_cap",
+          "largest_fnorm_over_tol", "wall_s"]
 
 
 def one(style: str, N: int, t: float, T: float, D: float) -> dict:
@@ -48,7 +49,9 @@ def one(style: str, N: int, t: float, T: float, D: float) -> dict:
     start = time.perf_counter()
     r = LammpsRunner().run(scene)
     return dict(style=style, N=N, t=t, T=T, D=D, outcome=r.outcome, eps_c=r.eps_contact, eps_s=r.eps_snap,
-                strain_steps=r.steps, iterations=counts["iterations"], wall_s=time.perf_counter() - start)
+                strain_steps=r.steps, iterations=counts["iterations"],
+                above_tol=r.diagnostics["minimisations_above_tol"], at_cap=r.diagnostics["minimisations_at_cap"],
+                largest_fnorm_over_tol=r.diagnostics["largest_fnorm_over_tol"], wall_s=time.perf_counter() - start)
 
 
 def main():
@@ -75,12 +78,17 @@ def main():
     lines = [f"# Quasi-static runs at N = {N} ({t}, {T}) by minimiser (`scripts/bench_qs_minimiser.py`)", "",
              f"Default settings (push 3e-4, imperfection 1e-4, force tolerance 1e-7 of the push on one thin node); "
              f"{args.workers} runs at a time on this machine. Converged reference D*: {args.ref}.", "",
-             "| minimiser | D | outcome | eps_c | eps_s | strain steps | minimiser iterations | wall s |",
-             "|---|---|---|---|---|---|---|---|"]
+             "above tol: minimisations that ended above the force tolerance (for any reason); at cap: those that "
+             "stopped at the iteration cap (100,000); largest force / tol: the largest force 2-norm over the "
+             "tolerance they left (RunResult.diagnostics).", "",
+             "| minimiser | D | outcome | eps_c | eps_s | strain steps | minimiser iterations | above tol | at cap | "
+             "largest force / tol | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         f = lambda v: "-" if v is None else f"{v:.6g}"  # noqa: E731
         lines.append(f"| {r['style']} | {r['D']:g} | {r['outcome']} | {f(r['eps_c'])} | {f(r['eps_s'])} | "
-                     f"{r['strain_steps']} | {r['iterations']} | {r['wall_s']:.0f} |")
+                     f"{r['strain_steps']} | {r['iterations']} | {r['above_tol']} | {r['at_cap']} | {r['largest_fnorm_over_tol']:.3g} | "
+                     f"{r['wall_s']:.0f} |")
     write_markdown(out / "bench_qs_minimiser.md", lines)
     print(json.dumps(rows))
 

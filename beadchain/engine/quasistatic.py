@@ -53,9 +53,11 @@ class QuasiStaticDriver(Driver):
         S = energy_scale(scene)
         self.ftol = scene.protocol.force_tol * S * self.num.push_thin
         self.iterations = 0
-        # minimisations that stopped at the iteration cap above the force tolerance, and the largest
-        # force 2-norm / tolerance they left (at N = 62 every one does: about 20-60 x the default
-        # tolerance, where further iterations no longer change the state; scripts/bench_qs_minimiser.py)
+        # minimisations that ended above the force tolerance (at the iteration cap, or where the
+        # minimiser could go no further), how many of them at the cap, and the largest force 2-norm /
+        # tolerance they left: with FIRE at N = 62 every one stops at the cap about 20-60 x above the
+        # default tolerance, where further iterations no longer change the state (README)
+        self.above_tol = 0
         self.at_cap = 0
         self.worst = 0.0
         self.fine = self.num.check_strain
@@ -109,13 +111,14 @@ class QuasiStaticDriver(Driver):
         if not np.isfinite(fnorm):
             raise SimulationError(f"minimisation produced a non-finite force norm at eps = {self._eps:.6g}")
         self.iterations += 1
-        if fnorm > self.ftol and self.lmp.get_thermo("step") - before >= MAX_ITERATIONS:
-            self.at_cap += 1
+        if fnorm > self.ftol:
+            self.above_tol += 1
+            self.at_cap += int(self.lmp.get_thermo("step") - before >= MAX_ITERATIONS)
             self.worst = max(self.worst, float(fnorm / self.ftol))
 
     def diagnostics(self) -> dict:
-        return dict(minimisations=self.iterations, minimisations_at_cap=self.at_cap,
-                    largest_fnorm_over_tol=round(self.worst, 3))
+        return dict(minimisations=self.iterations, minimisations_above_tol=self.above_tol,
+                    minimisations_at_cap=self.at_cap, largest_fnorm_over_tol=round(self.worst, 3))
 
     def remove_push(self):
         if self.pushing:

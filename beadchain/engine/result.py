@@ -26,8 +26,8 @@ class RunResult:
     wall_s       wall time of the run in seconds
     series       samples every check_strain: columns eps, dthin, dthick, contact, state
     diagnostics  the driver's report on its numerics; quasi-static: minimisations, how many
-                 stopped at the iteration cap above the force tolerance, the largest
-                 force / tolerance they left
+                 ended above the force tolerance (and of those, at the iteration cap), the
+                 largest force / tolerance they left
     """
 
     scene: Scene

@@ -93,9 +93,9 @@ def _run_one(scene_dict: dict) -> dict:
         res = LammpsRunner(reuse_approach=True).run(scene)
     except ContactRegimeError as exc:
         return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
-    capped = {"diagnostics": res.diagnostics} if res.diagnostics.get("minimisations_at_cap") else {}
+    loose = {"diagnostics": res.diagnostics} if res.diagnostics.get("minimisations_above_tol") else {}
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
-                wall_s=res.wall_s, steps=res.steps, **capped)
+                wall_s=res.wall_s, steps=res.steps, **loose)
 
 
 def _prepare_approach(scene_dict: dict) -> bool:
