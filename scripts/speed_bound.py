@@ -16,7 +16,9 @@ their recorded wall times this script gives, per search, two lower bounds on its
 ``--workers`` workers: their sum over the workers, and the critical path (the slower bracket end,
 then the slowest check with its probe after it).  The search's own extra checks (the thin end
 in full, the rate from contact) and every earlier level are left out, so the bound is below what
-any search that verifies these checks can take at this cost per MD step.
+any search that verifies these checks can take at this cost per MD step, with its runs simulated
+as today's are (each from the shared approach path through contact to its decision; a run that
+started from a nearby D's state just below the snap would not be bound by it).
 
 Writes speed_bound.csv and .md into --out.
 """
@@ -106,7 +108,8 @@ def main():
              "settings, the checks the issue requires at both ends (push / 10, rate / 4, imperfection / 10) and the "
              "probes of the final level, nothing else (no earlier level, no check of this package's own shortcuts). "
              "bound = max(their sum / workers, critical path: slower bracket end + slowest check with its probe). "
-             "A search that knew D* and its final settings in advance could not be faster at this cost per MD step.", "",
+             "A search that knew D* and its final settings in advance could not be faster at this cost per MD step, "
+             "with each run simulated as today's are (from the shared approach path through contact to its decision).", "",
              "| N | (t, T) | T/t | final rate_factor, push | search wall s | bracket ends s | rate check s | "
              "its probe s | push + imperfection checks s | sum / workers s | critical path s | bound s | goal s | "
              "bound above goal | search / bound |",
