@@ -176,6 +176,13 @@ def energy_scale(scene: Scene) -> float:
 QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
 # iterations of one quasi-static minimisation (force evaluations: 4x that)
 QS_MAX_ITERATIONS = 100000
+
+
+def qs_force_tol(scene: Scene, num: Numerics) -> float:
+    """A quasi-static minimisation's force tolerance (2-norm over all free nodes) in the input's
+    scaled units: force_tol (default 1e-7) of the push on one thin node."""
+    return scene.protocol.force_tol * energy_scale(scene) * num.push_thin
+
 # a trajectory frame: id mol type x y z (z = 0: MDAnalysis reads 3D) and the bead diameter, full precision
 DUMP_COLUMNS = "id mol type x y z diameter"
 DUMP_MODIFY = "format float %.17g sort id"
@@ -300,7 +307,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         sample=SAMPLE,
         dump_columns=DUMP_COLUMNS,
         dump_modify=DUMP_MODIFY,
-        qs=dict(maxiter=QS_MAX_ITERATIONS, coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=scene.protocol.force_tol * S * num.push_thin),
+        qs=dict(maxiter=QS_MAX_ITERATIONS, coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=qs_force_tol(scene, num)),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,

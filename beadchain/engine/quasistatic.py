@@ -23,7 +23,8 @@ import numpy as np
 from ..errors import SimulationError
 from ..model.scene import Scene
 from .driver import Driver, DumpSpec, Observation, SavedState, StrainRecord
-from .inputs import QS_COARSE, QS_MAX_ITERATIONS as MAX_ITERATIONS, after_contact, energy_scale, write_frame, write_inputs
+from .inputs import (QS_COARSE, QS_MAX_ITERATIONS as MAX_ITERATIONS, after_contact, qs_force_tol, write_frame,
+                     write_inputs)
 from .lammps import new_instance
 from .numerics import Numerics
 from .result import STATE_CODES
@@ -48,10 +49,7 @@ class QuasiStaticDriver(Driver):
         self._eps = 0.0 if start is None else start.eps
         self.pushing = True
         self.in_contact = False
-        # force tolerance (2-norm over all free nodes): force_tol (default 1e-7) of the push on
-        # one thin node, in the scaled units of the input
-        S = energy_scale(scene)
-        self.ftol = scene.protocol.force_tol * S * self.num.push_thin
+        self.ftol = qs_force_tol(scene, self.num)
         self.iterations = 0
         # minimisations that ended above the force tolerance (at the iteration cap, or where the
         # minimiser could go no further), how many of them at the cap, and the largest force 2-norm /
