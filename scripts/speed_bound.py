@@ -17,8 +17,9 @@ their recorded wall times this script gives, per search, two lower bounds on its
 then the slowest check with its probe after it).  The search's own extra checks (the thin end
 in full, the rate from contact) and every earlier level are left out, so the bound is below what
 any search that verifies these checks can take at this cost per MD step, with its runs simulated
-as today's are (each from the shared approach path through contact to its decision; a run that
-started from a nearby D's state just below the snap would not be bound by it).
+as today's are (each from the shared approach path through contact to its decision).  A second
+bound allows ideal restarts (a run from a nearby D's state at the same settings, for free): each
+setting still runs one end in full.
 
 Writes speed_bound.csv and .md into --out.
 """
@@ -67,12 +68,18 @@ def bound(rec: dict, workers: int) -> dict:
     total = sum(ends) + sum(sum(w) + pr for w, pr in checks.values())
     path = max(ends) + max(max(w, default=0.0) + pr for w, pr in checks.values())
     lower = max(total / workers, path)
+    # with ideal restarts (a run from a nearby D's state at the same settings costing nothing):
+    # each of the four settings still runs one end in full, from the shared approach path; the
+    # cheaper one, if the search could know which
+    firsts = [min(ends)] + [min(w) for w, _ in checks.values() if w]
+    restart = max(sum(firsts) / workers, max(firsts))
     ratio = rec["T"] / rec["t"]
     return dict(N=rec["N"], t=rec["t"], T=rec["T"], ratio=round(ratio, 4), final_rate_factor=rf, final_push=push,
                 wall_s=rec["wall_s"], bracket_runs_s=sum(ends),
                 rate_check_s=sum(checks["rate"][0]), rate_probe_s=checks["rate"][1],
                 other_checks_s=sum(sum(checks[k][0]) + checks[k][1] for k in ("push", "imperfection")),
                 sum_over_workers_s=total / workers, critical_path_s=path, lower_bound_s=lower,
+                slowest_first_run_s=max(firsts), ideal_restart_bound_s=restart,
                 goal_s=goal(rec["N"], rec["t"], rec["T"]), missing="; ".join(missing))
 
 
@@ -110,16 +117,23 @@ def main():
              "bound = max(their sum / workers, critical path: slower bracket end + slowest check with its probe). "
              "A search that knew D* and its final settings in advance could not be faster at this cost per MD step, "
              "with each run simulated as today's are (from the shared approach path through contact to its decision).", "",
+             "With restarts: if every run could start for free from the state of a run at a nearby D with the same "
+             "settings (`scripts/restart_window.py` measures how much of a run that could skip), each of the four "
+             "settings (final, push / 10, rate / 4, imperfection / 10) would still need one end run in full, there "
+             "being no run at its settings before it: the cheaper end. 'ideal restarts' = max(their sum / workers, "
+             "the slowest of them).", "",
              "| N | (t, T) | T/t | final rate_factor, push | search wall s | bracket ends s | rate check s | "
              "its probe s | push + imperfection checks s | sum / workers s | critical path s | bound s | goal s | "
-             "bound above goal | search / bound |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "bound above goal | search / bound | slowest first run s | ideal restarts s | above goal |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['N']} | ({r['t']:g}, {r['T']:g}) | {r['ratio']:.3g} | {r['final_rate_factor']:g}, "
                      f"{r['final_push']:.0e} | {r['wall_s']:.3g} | {r['bracket_runs_s']:.1f} | {r['rate_check_s']:.1f} | "
                      f"{r['rate_probe_s']:.1f} | {r['other_checks_s']:.1f} | {r['sum_over_workers_s']:.1f} | "
                      f"{r['critical_path_s']:.1f} | **{r['lower_bound_s']:.1f}** | {r['goal_s']:g} | "
-                     f"{'yes' if r['lower_bound_s'] > r['goal_s'] else 'no'} | {r['wall_s'] / r['lower_bound_s']:.1f} |"
+                     f"{'yes' if r['lower_bound_s'] > r['goal_s'] else 'no'} | {r['wall_s'] / r['lower_bound_s']:.1f} | "
+                     f"{r['slowest_first_run_s']:.1f} | **{r['ideal_restart_bound_s']:.1f}** | "
+                     f"{'yes' if r['ideal_restart_bound_s'] > r['goal_s'] else 'no'} |"
                      + (f" (not found: {r['missing']})" if r["missing"] else ""))
     write_markdown(out / "speed_bound.md", lines)
 
