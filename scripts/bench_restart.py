@@ -38,8 +38,7 @@ import numpy as np
 
 from _csvrows import append_rows, read_rows
 from _report import write_markdown
-from restart_window import PART, on_strains, parting
-# (N, t, T, lo, hi, protocol of the search's final level): final brackets of bench_regimes searches
+from restart_window import PART, difference, parting, run_end
 # (N, t, T): the final bracket and settings of that pair's search in RECORDS (the first that holds it)
 CASES = [(62, 0.02, 0.03), (62, 0.05, 0.1), (62, 0.015, 0.09), (4, 0.02, 0.025), (4, 0.01, 0.1), (2, 0.026, 0.072),
          (2, 0.015, 0.09)]
@@ -56,17 +55,8 @@ def _scene(N, t, T, D, proto):
 
 def plain(args):
     """The plain run at D (from the shared approach path, in full): outcome, eps_c, eps_s, series."""
-    from beadchain.engine.runner import LammpsRunner
     N, t, T, D, proto = args
-    folder = Path(tempfile.mkdtemp(prefix="bench_restart_"))
-    try:
-        start = time.perf_counter()
-        r = LammpsRunner(workdir=folder, reuse_approach=True).run(_scene(N, t, T, D, proto))
-        wall = time.perf_counter() - start
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-    return dict(outcome=r.outcome, eps_contact=r.eps_contact, eps_snap=r.eps_snap, steps=r.steps, wall_s=wall,
-                series=np.asarray(r.series).tolist())
+    return run_end((t, T, N, D, dict(proto, decide_early=False)))
 
 
 def source_state(scene, eps_r: float):
@@ -147,8 +137,7 @@ def restarted(args):
 
 def eps_part(a: np.ndarray, b: np.ndarray) -> float:
     """Where two plain runs (their series) part for good: restart_window.py's criterion."""
-    ca, cb = on_strains(a, b)
-    part = parting(np.column_stack([ca[:, 0], ca[:, 1] - cb[:, 1], ca[:, 2] - cb[:, 2], ca[:, 1]]))
+    part = parting(difference(a, b))
     if part is None:
         raise SystemExit("the two end runs never part in the strains both sampled")
     return part

@@ -28,8 +28,6 @@ import argparse
 import csv
 import json
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import asdict
 from concurrent.futures import ProcessPoolExecutor
@@ -49,33 +47,26 @@ FIELDS = ["N", "t", "T", "setting", "rate_factor", "approach_rate_factor", "slow
 
 
 def _record(path: Path, N: int, t: float, T: float) -> dict:
-    rec = None
     for line in Path(path).read_text().splitlines():
         r = json.loads(line)
-        if (r["N"], r["t"], r["T"]) == (N, t, T) and rec is None:
-            rec = r  # a benchmark's repeats: its first search
-    if rec is None:
-        raise SystemExit(f"--record {path}: no search of N = {N} ({t}, {T}) in it")
-    return rec
+        if (r["N"], r["t"], r["T"]) == (N, t, T):
+            return r  # a benchmark's repeats: its first search
+    raise SystemExit(f"--record {path}: no search of N = {N} ({t}, {T}) in it")
 
 
-def _run(args):
-    """One end: the run at its settings, in a folder that keeps its series."""
-    from beadchain.engine.dynamic import read_series
+def run_end(args):
+    """One run (t, T, N, D, protocol fields) from the shared approach path: outcome, eps_c, eps_s,
+    steps, wall time, the fraction of its steps at the rate after contact, and its series."""
     from beadchain.engine.numerics import resolve
     from beadchain.engine.runner import LammpsRunner
     from beadchain.model.scene import Protocol, Scene
 
     t, T, N, D, proto = args
     scene = Scene(t=t, T=T, N=N, D=D, protocol=Protocol(**proto))
-    folder = Path(tempfile.mkdtemp(prefix="restart_window_"))
-    try:
-        start = time.perf_counter()
-        res = LammpsRunner(workdir=folder, reuse_approach=True).run(scene)
-        wall = time.perf_counter() - start
-        series = read_series(folder / "series.txt")
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
+    start = time.perf_counter()
+    res = LammpsRunner(reuse_approach=True).run(scene)
+    wall = time.perf_counter() - start
+    series = np.asarray(res.series).reshape(-1, 5)
     num = resolve(scene)
     end = float(series[-1, 0]) if len(series) else res.eps_contact
     slow_start = res.eps_contact if scene.protocol.slow_from is None else max(res.eps_contact, scene.protocol.slow_from)
@@ -109,6 +100,16 @@ def parting(s: np.ndarray):
         return None
     close = np.nonzero(~apart)[0]
     return float(s[0 if len(close) == 0 else close[-1] + 1, 0])
+
+
+def difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Two runs' series (columns eps, dthin, dthick, ...) as the difference series that
+    :func:`parting` reads, on ``a``'s strains within both (:func:`on_strains`): columns eps,
+    thin a - b, thick a - b, thin a."""
+    ca, cb = on_strains(a, b)
+    if len(ca) == 0:
+        return np.zeros((0, 4))
+    return np.column_stack([ca[:, 0], ca[:, 1] - cb[:, 1], ca[:, 2] - cb[:, 2], ca[:, 1]])
 
 
 def derive(row: dict, s: np.ndarray) -> dict:
@@ -146,10 +147,9 @@ def measure(rec: dict, setting: str, cores: int) -> tuple:
     proto = asdict(p)
     jobs = [(rec["t"], rec["T"], rec["N"], D, proto) for D in (last["lo"], last["hi"])]
     with ProcessPoolExecutor(max_workers=min(2, cores), mp_context=get_context("spawn")) as ex:
-        lo, hi = list(ex.map(_run, jobs))
+        lo, hi = list(ex.map(run_end, jobs))
     a, b = np.asarray(lo["series"]).reshape(-1, 5), np.asarray(hi["series"]).reshape(-1, 5)
-    ca, cb = on_strains(a, b)
-    diff = np.column_stack([ca[:, 0], ca[:, 1] - cb[:, 1], ca[:, 2] - cb[:, 2], ca[:, 1]]) if len(ca) else np.zeros((0, 4))
+    diff = difference(a, b)
     row = dict(N=rec["N"], t=rec["t"], T=rec["T"], setting=setting, rate_factor=p.rate_factor,
                approach_rate_factor=p.approach_rate_factor, slow_from=p.slow_from, push=p.push,
                imperfection=p.imperfection, lo=last["lo"], hi=last["hi"], width=last["hi"] - last["lo"],
