@@ -52,7 +52,8 @@ def cache_dir() -> Path:
 ENGINE_MODULES = ("model/energy.py", "model/theory.py", "model/scene.py", "model/outcome.py",
                   "engine/numerics.py", "engine/inputs.py", "engine/runner.py", "engine/driver.py",
                   "engine/protocols.py", "engine/dynamic.py",
-                  "engine/quasistatic.py", "engine/approach.py", "engine/result.py", "engine/lammps.py")
+                  "engine/continuation.py", "engine/forcefield.py", "engine/approach.py", "engine/result.py",
+                  "engine/lammps.py")
 
 
 @lru_cache(maxsize=1)

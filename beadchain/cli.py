@@ -31,7 +31,12 @@ def _fail(exc):
     sys.exit(2)
 
 
-def scene_options(with_D: bool = True):
+PROTOCOL_HELP = ("'quasistatic': the rate -> 0, push -> 0 limit computed directly, by continuation of stable "
+                 "equilibria on LAMMPS forces (a snap runs as damped dynamics at fixed strain); 'dynamic': damped "
+                 "molecular dynamics at a finite rate, push and imperfection (MODEL.md).")
+
+
+def scene_options(with_D: bool = True, protocol: str = "quasistatic"):
     """Click options for the scene and its protocol; every one names its default and unit."""
 
     def deco(f):
@@ -44,7 +49,7 @@ def scene_options(with_D: bool = True):
             opts.append(click.option("--D", "D", type=float, required=True, help="Distance between the beams' centre lines, in units of L (> (t+T)/2)."))
         opts += [
             click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Hertz contact modulus E_c in units of Young's modulus E (hard-contact limit: large)."),
-            click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Damped dynamics, or quasi-static minimisation at each strain step."),
+            click.option("--protocol", type=click.Choice(PROTOCOLS), default=protocol, show_default=True, help=PROTOCOL_HELP),
             click.option("--rate", type=float, default=None, help="Strain rate d(eps)/dt in units of sqrt(E/rho)/L. [default: from --rate-factor]"),
             click.option("--rate-factor", type=float, default=None, help=f"Default rate: this many thin-beam buckling strains per radian of the thin beam's slowest bending oscillation. [default: {Protocol.rate_factor:g}; `dstar` and `sweep` start at " + _bands() + " (measured to hold there; their rate check shows it on every case)]"),
             click.option("--gamma", type=float, default=None, help="Viscous damping rate gamma (force -gamma m v) in units of sqrt(E/rho)/L. [default: from --damping-ratio]"),
@@ -52,10 +57,12 @@ def scene_options(with_D: bool = True):
             click.option("--dt-factor", type=float, default=Protocol.dt_factor, show_default=True, help="Timestep as a fraction of the stable limit 2/omega_max of the stiffest mode, in (0, 1]."),
             click.option("--eps-max", type=float, default=None, help="Largest strain before a run ends as no-contact/unresolved. [default: max(0.05, 3 xi_N (t+T)^2)]"),
             click.option("--push", type=float, default=Protocol.push, show_default=True, help="Lateral push on each beam toward the other until first contact: the mean deflection it gives the unstrained beam, in units of that beam's thickness."),
-            click.option("--check-strain", type=float, default=None, help="Strain between checks of the outcome (first contact is looked for at every MD step). [default: eps_b(thin)/200, in dynamics at least 400 MD steps]"),
+            click.option("--check-strain", type=float, default=None, help="Dynamic: strain between checks of the outcome (first contact is looked for at every MD step) [default: eps_b(thin)/200, at least 400 MD steps]. Quasi-static: the strain to which contact and every loss of stability are located; the largest strain step is 400 x this [default: 1e-4 x eps_b(thin)]."),
             click.option("--max-steps", type=int, default=None, help="Step budget per run. [default: what eps-max needs, +10%]"),
             click.option("--wall-limit", type=float, default=Protocol.wall_limit, show_default=True, help="Wall-time budget per run, in seconds."),
-            click.option("--force-tol", type=float, default=Protocol.force_tol, show_default=True, help="Quasi-static only: stop a minimisation below this force 2-norm, in units of the push on one thin node."),
+            click.option("--force-tol", type=float, default=Protocol.force_tol, show_default=True, help="Quasi-static only: Newton's method stops when every force component is below this, in units of the force per node that bends the thin beam by t."),
+            click.option("--fd-step", type=float, default=Protocol.fd_step, show_default=True, help="Quasi-static only: finite-difference step of the Hessian (central differences of LAMMPS forces), in units of t."),
+            click.option("--kick", type=float, default=Protocol.kick, show_default=True, help="Quasi-static only: where the equilibrium loses stability the state steps off along the softest mode by this much, in units of t; the sign picks the direction."),
             click.option("--imperfection", type=float, default=Protocol.imperfection, show_default=True, help="Antisymmetric (odd in y) lateral force on every free node for the whole run, in units of the force that bends a beam by its thickness, in [0, 0.01]; it seeds the antisymmetric modes a generic imperfection would (0: an exactly mirror-symmetric run)."),
         ]
         for o in reversed(opts):
@@ -79,7 +86,7 @@ def build_scene(kw: dict, D=None) -> Scene:
         damping_ratio=kw.pop("damping_ratio"), dt_factor=kw.pop("dt_factor"), eps_max=kw.pop("eps_max"),
         push=kw.pop("push"), check_strain=kw.pop("check_strain"), max_steps=kw.pop("max_steps"),
         wall_limit=kw.pop("wall_limit"), protocol=kw.pop("protocol"), force_tol=kw.pop("force_tol"),
-        imperfection=kw.pop("imperfection"),
+        imperfection=kw.pop("imperfection"), fd_step=kw.pop("fd_step"), kick=kw.pop("kick"),
     )
     return Scene(t=kw.pop("t"), T=kw.pop("T"), N=kw.pop("N"), D=kw.pop("D") if D is None else D,
                  Ec=kw.pop("Ec"), protocol=proto)
@@ -146,7 +153,7 @@ def main():
 
 
 @main.command("run")
-@scene_options(with_D=True)
+@scene_options(with_D=True, protocol="dynamic")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (outcome, eps_contact, eps_snap, steps, dt, wall_s, ...).")
 @click.option("--write-input", "write_dir", type=click.Path(file_okay=False), default=None, help="Write the LAMMPS input, data and table files for a plain lmp binary into DIR, and do not run.")
 @click.option("--dump", "dump_path", type=click.Path(dir_okay=False), default=None, help="Also write a trajectory (LAMMPS dump: id mol type x y, full precision) to this file.")
@@ -164,6 +171,11 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     try:
         scene = build_scene(kw)
         if write_dir is not None:
+            if scene.protocol.protocol != "dynamic":
+                click.echo("note: a plain lmp input cannot express the continuation (Newton steps, Hessians and "
+                           "stability checks run in Python on LAMMPS forces); writing the dynamic protocol's input",
+                           err=True)
+                scene = scene.with_protocol(protocol="dynamic")
             paths = write_inputs(scene, write_dir, standalone=True)
             how = f"cd {write_dir} && lmp -in {paths['input'].name}\n"
             (Path(write_dir) / "HOWTO.txt").write_text(
@@ -196,11 +208,10 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     click.echo(f"dt           {result.dt:.4g}  (limited by {result.dt_limit})")
     click.echo(f"wall_s       {result.wall_s:.2f}")
     d = result.diagnostics
-    if d.get("minimisations_above_tol"):
-        click.echo(f"warning      {d['minimisations_above_tol']} of {d['minimisations']} minimisations ended above the "
-                   f"force tolerance (--force-tol), {d['minimisations_at_cap']} of them at the iteration cap, with the "
-                   f"force 2-norm up to {d['largest_fnorm_over_tol']:.3g} x the tolerance: the states there are not "
-                   "relaxed to it", err=True)
+    if d.get("events") is not None:
+        snaps = sum(1 for e in d["events"] if e["kind"] == "snap")
+        click.echo(f"continuation {d['strain_steps']} strain steps, {d['hessians']} Hessians, {d['force_calls']} force "
+                   f"calls, {len(d['events'])} losses of stability ({snaps} left by a snap, {d['snap_md_steps']} MD steps)")
 
 
 @main.command("dstar")
@@ -221,8 +232,12 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
     """Find the critical distance D* for (t, T, N), verified on the case itself.
 
     Brackets D* (the low end gives 'thick', the high end 'thin') and shrinks the bracket by
-    workers+1 per round until it is narrower than --tol.  Then both ends are run again with
-    the push / 10, the rate / 4 (quasi-static: the strain step / 4) and the antisymmetric
+    workers+1 per round until it is narrower than --tol.  The default protocol, quasi-static,
+    follows stable equilibria by continuation (no rate, push or imperfection to converge):
+    both ends are run again with the strain step / 4, Newton's tolerance / 10, the Hessian's
+    difference step / 10, the step-off / 10 and the snap's damping x 2 and / 2, refining a
+    setting whose check moves D* by more than --tol / 2.  With --protocol dynamic both ends
+    are run again with the push / 10, the rate / 4 and the antisymmetric
     imperfection / 10: MODEL.md's D* is the limit of all three.  Where an end flips, the
     shift is measured and, if it exceeds --tol / 2, the settings are refined and the search
     goes on (where the rate / 4 moved D* that far, both ends are also run at that rate with
@@ -238,7 +253,8 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
     from .search.bisect import cap_workers
 
     try:
-        by_regime = kw["rate_factor"] is None  # (first_settings leaves an explicit --rate as given)
+        # (first_settings leaves an explicit --rate, and the quasi-static protocol, as given)
+        by_regime = kw["rate_factor"] is None
         scene = build_scene(kw, D=kw["t"] + kw["T"])
         scene = scene.with_protocol(coast_rate_factor=None if no_coast else coast_rate_factor)
         if by_regime:
@@ -269,6 +285,12 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
     click.echo(f"error     {res.err_note}")
     for lv in res.levels:
         p = lv["protocol"]
+        if p["protocol"] == "quasistatic":
+            head = (f"settings  quasi-static, check_strain {_fmt(p['check_strain'])}, force_tol {p['force_tol']:.1e}, "
+                    f"fd_step {p['fd_step']:.1e}, kick {p['kick']:.1e}: ")
+            click.echo(head + f"[{lv['lo']:.6g}, {lv['hi']:.6g}]"
+                       + (f", flipped: {', '.join(lv['flipped'])}" if lv["flipped"] else ", every check held"))
+            continue
         head = (f"settings  push {p['push']:.1e}, rate_factor {p['rate_factor']:g}, imperfection {p['imperfection']:.1e}"
                 + (f", that rate from eps = {p['slow_from']:.4g}" if p.get("slow_from") is not None else "")
                 + f"{', ' + p['protocol'] if p['protocol'] != 'dynamic' else ''}: ")
@@ -281,11 +303,6 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
                       if lv.get("explained_by_joint_check") else "")
                    + ("; rate and imperfection refined together" if lv.get("joint_refined") else ""))
     click.echo(f"regime    {res.regime}")
-    loose = [r for r in res.runs if r.get("diagnostics", {}).get("minimisations_above_tol")]
-    if loose:
-        worst = max(r["diagnostics"]["largest_fnorm_over_tol"] for r in loose)
-        click.echo(f"warning   in {len(loose)} of {len(res.runs)} runs minimisations ended above the force tolerance "
-                   f"(--force-tol), with the force 2-norm up to {worst:.3g} x the tolerance", err=True)
     if res.status != "converged":
         click.echo(f"warning   {res.status}: the +- above is the measured spread, not a converged error (see error)", err=True)
 
@@ -300,7 +317,7 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
 @click.option("--scheduler", default=None, help="Address of an existing dask scheduler (tcp://HOST:PORT), e.g. one started with dask-jobqueue on SLURM.")
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D for each task.")
 @click.option("--Ec", "Ec", type=float, default=1e4, show_default=True, help="Contact modulus.")
-@click.option("--protocol", type=click.Choice(PROTOCOLS), default="dynamic", show_default=True, help="Protocol of every run.")
+@click.option("--protocol", type=click.Choice(PROTOCOLS), default="quasistatic", show_default=True, help="Protocol of every run: " + PROTOCOL_HELP)
 @click.option("--rate-factor", type=float, default=None, help="Strain rate of every task's first settings, as in `beadchain run --help`. [default: as `beadchain dstar`: " + f"{Protocol.rate_factor:g}; " + _bands() + "]")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="Run cache shared by the tasks. [default: beside the database]")
 @click.option("--progress/--no-progress", default=True, help="Progress bar on stderr (tasks done, running, ETA).")
@@ -429,7 +446,7 @@ def inspect_cmd(path, out_dir, no_animation, as_json):
 
 
 @main.command("pitchfork")
-@scene_options(with_D=False)
+@scene_options(with_D=False, protocol="dynamic")
 @click.option("--dstar", "dstar_value", type=float, default=None, help="D* to centre on. [default: found with `dstar` at --tol]")
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Tolerance of the D* search when --dstar is not given.")
 @click.option("--delta", type=float, default=0.01, show_default=True, help="Relative offset: runs at D*(1 - delta) and D*(1 + delta).")

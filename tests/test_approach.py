@@ -158,24 +158,6 @@ def test_a_path_that_differs_only_in_the_imperfection_is_rescaled_not_run(tmp_pa
     approach._memo.clear()
 
 
-@pytest.mark.slow
-def test_the_rescaled_path_of_the_quasistatic_protocol_runs_the_same(tmp_path, monkeypatch):
-    """Quasi-static paths are equilibria: the same rescaling holds.  N = 4 (0.02, 0.06), whose
-    quasi-static D* is 0.100921: both sides, from the path run at 1e-5 and the rescaled one."""
-    from beadchain.engine import approach
-
-    monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))
-    monkeypatch.setenv(approach.NO_DISK, "1")
-    p = bc.Protocol(protocol="quasistatic")
-    sa = bc.Scene(0.02, 0.06, 4, 0.1009, protocol=p)
-    sb = sa.with_protocol(imperfection=1e-5)
-    run_b = approach.compute_approach(sb, 1.05 * sa.D)
-    resc = approach.rescaled(approach.compute_approach(sa, 1.05 * sa.D), sb, 1e-4, 1e-5)
-    K = min(len(run_b.eps), len(resc.eps))
-    assert abs(resc.rel[:K] - run_b.rel[:K]).max() <= 0.02 * abs(_anti(run_b.rel[:K], 4)).max()  # 0.3% measured
-    _same_runs_from(sb, run_b, resc, ((0.10087, "thick"), (0.10097, "thin")))
-
-
 def test_the_coast_is_only_where_it_fits_and_faster_than_the_approach():
     """The coast runs from COAST_FROM eps_b(t) to COAST_TO eps_b(T) less the settling strain;
     where that leaves no room (near-equal beams, a slow approach that settles far) there is

@@ -1,24 +1,13 @@
 """Buckling of a lone chain: xi_N from the discrete linear stability analysis, and LAMMPS
-statics against it.
-
-LAMMPS side: the two beams far apart (they never touch) are held at strains
-0.2..0.8 eps_b under the push and relaxed by minimisation; the mean deflection
-must follow the linear-theory amplification of the push, whose pole is eps_b.
-The fitted pole, as a multiple of xi_N tau^2 (finite-strain corrected), must
-be 1 within 2%.
-"""
+against it (the smallest eigenvalue of the Hessian of LAMMPS's forces crosses zero there)."""
 import math
-import tempfile
-from pathlib import Path
 
-import numpy as np
 import pytest
-import scipy.optimize
 
 import beadchain as bc
 from beadchain.model import theory
 from beadchain.engine.numerics import resolve
-from beadchain.engine.quasistatic import QuasiStaticDriver
+from beadchain.engine.continuation import ApproachPath, Settings
 
 
 def test_xi2_is_exactly_one():
@@ -40,30 +29,18 @@ def test_xi_bellini_closed_form():
 
 
 @pytest.mark.parametrize("N", [2, 4, 62])
-def test_lammps_lone_beam_buckles_at_xi_tau2(N):
+def test_lammps_lone_beam_loses_stability_at_xi_tau2(N):
+    """The continuation's own stability test on LAMMPS's Hessian: the straight chain's smallest
+    eigenvalue crosses zero where eps_b (1 - eps_b) = xi_N tau^2, to 1e-6 relative, for both beams
+    (the finite-strain form of MODEL.md's eps_b = xi_N tau^2; xi_N from the generalised eigenproblem
+    of theory.xi, computed without LAMMPS)."""
     t, T = 0.03, 0.04
     scene = bc.Scene(t, T, N, 0.9, protocol=bc.Protocol(protocol="quasistatic"))
     num = resolve(scene)
-    with tempfile.TemporaryDirectory() as tmp:
-        drv = QuasiStaticDriver(scene, Path(tmp))
-        rows = []
-        try:
-            for frac in np.linspace(0.2, 0.8, 5):
-                drv.set_strain(frac * theory.buckling_strain(t, N))
-                drv.relax()
-                rows.append(drv.observe())
-        finally:
-            drv.close()
-    rows = np.asarray(rows)
-    eps = rows[:, 0]
-    assert np.all(rows[:, 3] == 0), "the beams must not touch"
-    for col, tau, force in ((1, t, num.push_thin), (2, T, -num.push_thick)):
-        d = rows[:, col]
-        assert np.all(np.diff(np.abs(d)) > 0), "deflection must grow toward buckling"
-
-        def misfit(scale):
-            pred = [theory.linear_deflection(tau, N, e / scale, force) for e in eps]
-            return float(np.sum((np.asarray(pred) / d - 1.0) ** 2))
-
-        fit = scipy.optimize.minimize_scalar(misfit, bounds=(0.7, 1.3), method="bounded", options=dict(xatol=1e-9))
-        assert abs(fit.x - 1.0) < 0.02, f"N={N}, tau={tau}: eps_b measured / xi_N tau^2 = {fit.x:.4f}"
+    path = ApproachPath(scene, num, Settings.of(scene, num))
+    try:
+        for beam, tau in (("thin", t), ("thick", T)):
+            eb = path.eb[beam]
+            assert eb * (1.0 - eb) == pytest.approx(theory.xi(N) * tau**2, rel=1e-6), (N, beam)
+    finally:
+        path.ff.close()

@@ -53,21 +53,13 @@ def test_early_decision_equals_the_full_run_dynamic(N, t, T, D, expected):
     _assert_same(full, early)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("D,expected", [(0.10, "thick"), (0.14, "thin")])
-def test_early_decision_equals_the_full_run_quasistatic(D, expected):
-    full, early = _pair_runs(0.026, 0.072, 2, D, bc.Protocol(protocol="quasistatic"))
-    assert full.outcome == expected
-    _assert_same(full, early)
-
-
 def _lmp_binary():
     exe = Path(sys.executable).with_name("lmp")
     return str(exe) if exe.exists() else shutil.which("lmp")
 
 
 @pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
-@pytest.mark.parametrize("protocol", ["dynamic", pytest.param("quasistatic", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("protocol", ["dynamic"])
 def test_early_decision_in_plain_lmp(tmp_path, protocol):
     from beadchain.engine.inputs import write_inputs
 

@@ -36,12 +36,20 @@ def test_data_file_topology():
     assert "20 angles" in data  # 2 x (N + 1) x (cosine + table part)
 
 
-def test_dynamic_input_has_no_minimiser_and_vice_versa():
+def test_dynamic_input_drives_and_the_quasistatic_one_only_holds_the_force_field():
+    """The dynamic input integrates, drives the clamps and pushes; the quasi-static one (LAMMPS as
+    the continuation's force engine) has the same force field and nothing that moves an atom,
+    no push and no imperfection, and never sorts atoms (the driver writes positions by index)."""
     dyn = _texts()["input"]
-    assert "fix             integrate free nve" in dyn and "min_style" not in dyn
+    assert "fix             integrate free nve" in dyn and "addforce" in dyn and "atom_modify     sort" not in dyn
     qs = render(bc.Scene(0.026, 0.072, 4, 0.12, protocol=bc.Protocol(protocol="quasistatic")),
                 {"input": "in", "data": "d", "table": "tb", "series": "s"})["input"]
-    assert "min_style" in qs and "fix             integrate" not in qs and "move linear" not in qs
+    for absent in ("fix             integrate", "move linear", "addforce", "efield", "min_style", "viscous"):
+        assert absent not in qs, absent
+    assert "atom_modify     sort 0 0.0" in qs
+    for shared in ("bond_style      harmonic", "angle_style     hybrid cosine table", "pair_style      granular",
+                   "exclude molecule/intra all"):
+        assert shared in qs and shared in dyn
 
 
 def _lmp_binary():
@@ -135,24 +143,3 @@ def test_written_input_with_a_slower_rate_after_contact_runs_in_plain_lmp(tmp_pa
     assert bc.run(s).outcome == {"1": "thick", "2": "thin"}[state]
 
 
-@pytest.mark.skipif(_lmp_binary() is None, reason="no lmp executable")
-@pytest.mark.parametrize("N,D,state", [(2, 0.10, "1"), (2, 0.14, "2"),
-                                       pytest.param(4, 0.10, "1", marks=pytest.mark.slow),
-                                       pytest.param(4, 0.14, "2", marks=pytest.mark.slow)])
-def test_quasistatic_input_runs_in_plain_lmp(tmp_path, N, D, state):
-    """The standalone quasi-static input is a loop of displacement and minimisation in LAMMPS's
-    own language and prints the outcome line; it agrees with the Python driver."""
-    s = bc.Scene(0.026, 0.072, N, D, protocol=bc.Protocol(protocol="quasistatic"))
-    from beadchain.engine.inputs import write_inputs
-
-    write_inputs(s, tmp_path, standalone=True)
-    text = (tmp_path / "in.beadchain").read_text()
-    assert "minimize" in text and "label           step" in text and "\nrun " not in text
-    out = subprocess.run([_lmp_binary(), "-in", "in.beadchain"], cwd=tmp_path, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    m = re.search(r"beadchain outcome: state (\d) .* at eps = (\S+), eps_contact = (\S+)", out.stdout)
-    assert m and m.group(1) == state
-    api = bc.run(s)
-    assert api.outcome == {"1": "thick", "2": "thin"}[state]
-    # the loop takes coarse steps up to contact: its contact strain is within one coarse step
-    assert abs(float(m.group(3)) - api.eps_contact) <= 16 * api.numerics["check_strain"] * 1.001

@@ -89,27 +89,12 @@ def test_budget_is_a_clear_error():
         bc.run(bc.Scene(0.026, 0.072, 62, 0.15, protocol=bc.Protocol(wall_limit=0.5)))
 
 
-def test_a_minimisation_that_ends_above_its_force_tolerance_is_reported(monkeypatch):
-    """The quasi-static driver says when a minimisation ended above the force tolerance (here: at
-    an iteration cap too small to relax; at N = 62 every FIRE minimisation does with the defaults,
-    data/results/bench_qs_minimiser/), and the CLI warns; with the default cap a short chain
-    relaxes below the tolerance."""
-    from click.testing import CliRunner
-
-    from beadchain.cli import main
-    from beadchain.engine import quasistatic
-
-    scene = bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(protocol="quasistatic"))
-    relaxed = bc.run(scene)
-    assert relaxed.diagnostics["minimisations"] == relaxed.steps > 10
-    assert relaxed.diagnostics["minimisations_above_tol"] == relaxed.diagnostics["minimisations_at_cap"] == 0
-    assert bc.RunResult.from_dict(relaxed.to_dict()).diagnostics == relaxed.diagnostics
-    monkeypatch.setattr(quasistatic, "MAX_ITERATIONS", 20)
-    capped = bc.run(scene)
-    assert capped.diagnostics["minimisations_at_cap"] > 0
-    assert capped.diagnostics["minimisations_above_tol"] >= capped.diagnostics["minimisations_at_cap"]
-    assert capped.diagnostics["largest_fnorm_over_tol"] > 1.0
-    out = CliRunner().invoke(main, ["run", "--t", "0.026", "--T", "0.072", "--N", "2", "--D", "0.10",
-                                   "--protocol", "quasistatic"])
-    assert out.exit_code == 0, out.output
-    assert "minimisations ended above the force tolerance" in out.stderr
+def test_a_quasistatic_run_reports_its_numerics():
+    """A quasi-static run says what its continuation did (strain steps, force calls, Hessians,
+    Newton iterations, the snaps' MD steps, every loss of stability and how it was left), and the
+    report survives the result's dict form."""
+    res = bc.run(bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(protocol="quasistatic")))
+    d = res.diagnostics
+    assert d["strain_steps"] == res.steps > 10 and d["force_calls"] > d["hessians"] > 0
+    assert d["events"] and d["events"][-1]["kind"] == "snap" and d["snap_md_steps"] > 0
+    assert bc.RunResult.from_dict(res.to_dict()).diagnostics == d

@@ -167,22 +167,6 @@ def _table_text(kb_thin: float, kb_thick: float) -> str:
     )
 
 
-def energy_scale(scene: Scene) -> float:
-    """Factor for all energies in quasi-static runs: brings the thin beam's buckling energy
-    scale t * eps_b^2 ~ 10 t^5 up to about 1e4."""
-    return 1e4 / (10.0 * scene.t**5)
-
-
-QS_COARSE = 16  # quasi-static strain steps away from events, in units of check_strain
-# iterations of one quasi-static minimisation (force evaluations: 4x that)
-QS_MAX_ITERATIONS = 100000
-
-
-def qs_force_tol(scene: Scene, num: Numerics) -> float:
-    """A quasi-static minimisation's force tolerance (2-norm over all free nodes) in the input's
-    scaled units: force_tol (default 1e-7) of the push on one thin node."""
-    return scene.protocol.force_tol * energy_scale(scene) * num.push_thin
-
 # a trajectory frame: id mol type x y z (z = 0: MDAnalysis reads 3D) and the bead diameter, full precision
 DUMP_COLUMNS = "id mol type x y z diameter"
 DUMP_MODIFY = "format float %.17g sort id"
@@ -276,14 +260,9 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
     env = _environment()
     p = dict(num.to_dict())
     p["max_steps"] = num.max_steps
-    # quasi-static runs scale every energy by S (equilibria are unchanged) so that LAMMPS's
-    # absolute energy tolerances in the line search (1e-8) are far below the model's energies
-    S = energy_scale(scene) if num.protocol == "quasistatic" else 1.0
     ctx = dict(
         version=__version__,
         eps0=0.0 if start is None else float(start.eps),
-        energy_scale=S,
-        fire_tmax=1.0,
         title=title,
         s=scene,
         p=p,
@@ -291,11 +270,11 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         ids=topo.ids,
         m=dict(thin=thin.mass, thick=thick.mass),
         k=dict(
-            l=thin.l, ks_thin=S * thin.ks, ks_thick=S * thick.ks, kb_thin=S * thin.kb, kb_thick=S * thick.kb,
-            kn=S * 4.0 / 3.0 * scene.Ec,
+            l=thin.l, ks_thin=thin.ks, ks_thick=thick.ks, kb_thin=thin.kb, kb_thick=thick.kb,
+            kn=4.0 / 3.0 * scene.Ec,
         ),
-        push=dict(thin=S * num.push_thin, thick=S * num.push_thick),
-        imp=dict(thin=S * num.imp_thin, thick=S * num.imp_thick, on=scene.imperfection_acts),
+        push=dict(thin=num.push_thin, thick=num.push_thick),
+        imp=dict(thin=num.imp_thin, thick=num.imp_thick, on=scene.imperfection_acts),
         o=dict(eb_thin=num.eb_thin, eb_thick=num.eb_thick, floor_thin=num.floor_thin, floor_thick=num.floor_thick),
         ke_max=num.ke_max,
         skin=0.5 * scene.t,
@@ -307,7 +286,6 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         sample=SAMPLE,
         dump_columns=DUMP_COLUMNS,
         dump_modify=DUMP_MODIFY,
-        qs=dict(maxiter=QS_MAX_ITERATIONS, coarse=QS_COARSE * num.check_strain, fine=num.check_strain, ftol=qs_force_tol(scene, num)),
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,
@@ -316,7 +294,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene),
         velocities=start is not None,
     )
-    table = _table_text(S * thin.kb, S * thick.kb)
+    table = _table_text(thin.kb, thick.kb)
     script = env.get_template("scene.in.j2").render(**ctx)
     return {"input": script, "data": data, "table": table}
 

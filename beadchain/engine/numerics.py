@@ -14,7 +14,7 @@ from typing import Optional
 
 from ..model import theory
 from ..errors import ParameterError
-from ..model.scene import Scene
+from ..model.scene import QS_CHECK_STRAIN, Scene
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,10 @@ def resolve(scene: Scene) -> Numerics:
             limit = "damping"
 
     eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
-    check_strain = p.check_strain if p.check_strain is not None else eb_thin / 200.0
+    if p.check_strain is not None:
+        check_strain = p.check_strain
+    else:
+        check_strain = eb_thin * (QS_CHECK_STRAIN if p.protocol == "quasistatic" else 1.0 / 200.0)
     # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
     def checks(r, floor=MIN_CHECK_STEPS):
         every = max(1, int(round(check_strain / (r * dt))))

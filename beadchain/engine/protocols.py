@@ -3,9 +3,8 @@ from __future__ import annotations
 
 from ..model.scene import Scene
 from .dynamic import DynamicDriver
-from .quasistatic import QuasiStaticDriver
 
-DRIVERS = {"dynamic": DynamicDriver, "quasistatic": QuasiStaticDriver}
+DRIVERS = {"dynamic": DynamicDriver}
 
 
 def driver_for(scene: Scene) -> type:

@@ -25,9 +25,8 @@ class RunResult:
     dt           timestep; dt_limit names the mode that set it
     wall_s       wall time of the run in seconds
     series       samples every check_strain: columns eps, dthin, dthick, contact, state
-    diagnostics  the driver's report on its numerics; quasi-static: minimisations, how many
-                 ended above the force tolerance (and of those, at the iteration cap), the
-                 largest force / tolerance they left
+    diagnostics  the driver's report on its numerics; quasi-static: strain steps, force calls,
+                 Hessians, Newton iterations, the snaps' MD steps and every loss of stability
     """
 
     scene: Scene
@@ -41,7 +40,7 @@ class RunResult:
     wall_s: float
     numerics: dict = field(default_factory=dict)
     series: Optional[np.ndarray] = field(default=None, repr=False)
-    diagnostics: dict = field(default_factory=dict)  # the driver's report on its numerics (quasi-static: minimisations)
+    diagnostics: dict = field(default_factory=dict)  # the driver's report on its numerics (quasi-static: the continuation's)
 
     def to_dict(self, series: bool = False) -> dict:
         d = dict(

@@ -93,6 +93,8 @@ class LammpsRunner:
 
     def _run_in(self, scene: Scene, folder: Path, dump: Optional[dict]) -> RunResult:
         num = resolve(scene)
+        if scene.protocol.protocol == "quasistatic":
+            return self._continuation(scene, folder, num, dump)
         Drv = driver_for(scene)
         start = time.perf_counter()
         begin: Optional[SavedState] = None
@@ -146,6 +148,40 @@ class LammpsRunner:
             numerics=num.to_dict(),
             series=series,
             diagnostics=drv.diagnostics(),
+        )
+
+    def _continuation(self, scene: Scene, folder: Path, num: Numerics, dump: Optional[dict]) -> RunResult:
+        """A quasi-static run: the continuation of :mod:`beadchain.engine.continuation`."""
+        from .continuation import ContinuationRun
+
+        start = time.perf_counter()
+        target = None if dump is None else check_output_path(dump["path"], "dump")
+        written = folder / DUMP_NAME
+        run = None
+        try:
+            run = ContinuationRun(scene, folder, num, dump_path=None if target is None else written,
+                                  progress=self.progress)
+            outcome, eps_c = run.run()
+            series = run.series()
+            if target is not None:
+                publish_dump(written, target, scene, num, StrainRecord(every=1, frame_eps=list(run.frame_eps)))
+        except BeadchainError:
+            raise
+        except Exception as exc:  # LAMMPS raises plain Exceptions with its ERROR text
+            raise SimulationError(f"LAMMPS failed in the quasi-static run of {scene}: {str(exc).strip()}") from None
+        finally:
+            if run is not None:
+                run.close()
+        if series.size and not np.all(np.isfinite(series)):
+            raise SimulationError(f"non-finite deflections in the run of {scene}: numerical blow-up")
+        check_contact_regime(scene, eps_c, num.eb_thin)
+        decided = outcome in STATE_CODES.values()
+        return RunResult(
+            scene=scene, outcome=outcome, eps_contact=eps_c,
+            eps_snap=snap_strain(series, outcome, eps_c) if decided else None,
+            eps_decided=float(series[-1, 0]) if decided and len(series) else None,
+            steps=run.accepted, dt=num.dt, dt_limit=f"quasi-static (strain steps; the snaps' dynamics: {num.dt_limit})",
+            wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=series, diagnostics=run.diagnostics(),
         )
 
     def _loop(self, drv: Driver, num: Numerics, start: float):

@@ -27,6 +27,9 @@ RATE_FACTOR_RANGE = (1e-5, 10.0)
 DEFAULT_PUSH = 3e-4
 DEFAULT_IMPERFECTION = 1e-4
 DEFAULT_COAST_RATE_FACTOR = 0.64
+DEFAULT_FD_STEP = 1e-6  # quasi-static: the Hessian's finite-difference step, in units of t
+DEFAULT_KICK = 1e-4  # quasi-static: the step-off at a loss of stability, in units of t
+QS_CHECK_STRAIN = 1e-4  # quasi-static: events located to this fraction of the thin beam's eps_b
 
 
 def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
@@ -88,9 +91,11 @@ class Protocol:
               100 steps of a small chain; numerics.MIN_CHECK_STEPS).
     max_steps  step budget of the run (default: what eps_max needs, plus 10%).
     wall_limit wall-time budget of the run, in seconds.
-    protocol  'dynamic' (damped molecular dynamics) or 'quasistatic'.
-    force_tol quasi-static only: a minimisation stops when the force 2-norm over the free
-              nodes is below force_tol times the push force on one thin node.
+    protocol  'dynamic' (damped molecular dynamics) or 'quasistatic' (continuation of stable
+              equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 1e-4 x the
+              thin beam's eps_b, is the strain to which contact and losses of stability are located).
+    force_tol quasi-static only: Newton's method stops when every force component on a free
+              node is below force_tol times the force per node that bends the thin beam by t.
     imperfection  an antisymmetric (odd in y) lateral force on every free node, present for the
               whole run: f_x = imperfection * F_1 * 2 y0 (y0 = -1/2 + j/N, the node's place along the
               unstrained beam), with F_1 the uniform force per node
@@ -98,6 +103,11 @@ class Protocol:
               mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
               imperfection would, so that no run rides a symmetric branch past the point
               where it loses stability.  0 gives an exactly symmetric run.
+    fd_step   quasi-static only: the finite-difference step of the Hessian (central differences of
+              LAMMPS's forces), in units of t.
+    kick      quasi-static only: where the equilibrium loses stability, the state steps off along
+              the softest eigenvector by this much (its largest node displacement, in units of t);
+              the sign picks one of the two directions (mirror images where the mode is antisymmetric).
     decide_early  end a run as 'thin' as soon as the thin beam's snap is certain: once, after
               first contact, the thick beam has been pushed back into its own side past its
               deflection at contact by its flip threshold (half its free buckled deflection).
@@ -122,6 +132,8 @@ class Protocol:
     force_tol: float = 1e-7
     imperfection: float = DEFAULT_IMPERFECTION
     decide_early: bool = False
+    fd_step: float = DEFAULT_FD_STEP
+    kick: float = DEFAULT_KICK
 
     def __post_init__(self):
         if not isinstance(self.decide_early, bool):
@@ -171,6 +183,12 @@ class Protocol:
         if not 0 <= self.imperfection <= 0.01:
             raise ParameterError("imperfection", self.imperfection,
                                  "must be in [0, 0.01] (antisymmetric force in units of the force that bends a beam by its thickness)")
+        _finite("fd_step", self.fd_step)
+        if not 1e-9 <= self.fd_step <= 1e-3:
+            raise ParameterError("fd_step", self.fd_step, "must be in [1e-9, 1e-3] (finite-difference step, in units of t)")
+        _finite("kick", self.kick, positive=False)
+        if not 1e-9 <= abs(self.kick) <= 0.01:
+            raise ParameterError("kick", self.kick, "must be in [1e-9, 0.01] in size, either sign (step-off, in units of t)")
         if self.protocol not in PROTOCOLS:
             raise ParameterError("protocol", self.protocol, f"must be one of {', '.join(PROTOCOLS)}")
 

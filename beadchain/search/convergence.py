@@ -84,6 +84,15 @@ from ..errors import UncleanSwitchError
 from ..model.scene import DEFAULT_IMPERFECTION, Protocol
 
 CHECKS = ("push", "rate", "imperfection", "window", "early")
+# the quasi-static protocol (a continuation: no push, rate or imperfection) checks its own numerics:
+# the event tolerance (and so every strain step) / 4, Newton's force tolerance / 10, the Hessian's
+# finite-difference step / 10, the step-off / 10, and the snap's damping x 2 and / 2.  The damping is
+# part of the model's dynamics, not a numerical limit: a damping check that moves D* beyond the probe
+# is reported (status 'damping-dependent'), not refined
+QS_CHECKS = ("step", "newton", "fd", "kick", "damping x2", "damping /2")
+QS_MEASURED_ONLY = ("damping x2", "damping /2")
+QS_FACTORS = {"newton": ("force_tol", 10.0), "fd": ("fd_step", 10.0), "kick": ("kick", 10.0),
+              "damping x2": ("damping_ratio", 0.5), "damping /2": ("damping_ratio", 2.0)}
 PUSH_FACTOR = 10.0
 RATE_FACTOR = 4.0
 IMPERFECTION_FACTOR = 10.0
@@ -163,6 +172,11 @@ def _moved(p: Protocol, setting: str, check_strain: float) -> Protocol:
     3e-5), 0.035720 (3e-7), and at 3e-8 the outcomes no longer switched once with D; with the
     approach at 0.02 or 0.005 it is 0.035707 at every push from 3e-5 to 3e-8 (contact strain
     0.00097 at approach 0.08 against 0.00068 at 0.005, push 3e-5)."""
+    if setting == "step":
+        return p.replace(check_strain=(p.check_strain or check_strain) / RATE_FACTOR)
+    if setting in QS_FACTORS:
+        name, factor = QS_FACTORS[setting]
+        return p.replace(**{name: getattr(p, name) / factor})
     if setting == "push":
         if p.approach_rate_factor is None or p.rate is not None:  # the approach runs at the rate after contact
             return p.replace(push=p.push / PUSH_FACTOR, approach_rate_factor=None)
@@ -188,6 +202,12 @@ def variants(p: Protocol, check_strain: float) -> List[Tuple[str, float, Protoco
     moved setting's (rate: rate_factor, or rate if explicit; quasi-static: check_strain;
     window: the slow_from checked against, the run's own)."""
     out = []
+    if p.protocol == "quasistatic":
+        for name in QS_CHECKS:
+            q = _moved(p, name, check_strain)
+            key = "check_strain" if name == "step" else QS_FACTORS[name][0]
+            out.append((name, getattr(q, key), q))
+        return out
     for name in CHECKS:
         if name == "window":
             if p.slow_window:
@@ -209,6 +229,11 @@ def refine(p: Protocol, flipped: Sequence[str], check_strain: float) -> Protocol
     A flipped imperfection check moves the imperfection where the run had none or is
     quasi-static; in dynamics it means the departure from the symmetric branch is delayed,
     so it slows the rate instead."""
+    if p.protocol == "quasistatic":
+        for setting in QS_CHECKS:
+            if setting in flipped and setting not in QS_MEASURED_ONLY:
+                p = _moved(p, setting, check_strain)
+        return p
     moves = []
     if "push" in flipped:
         moves.append("push")
@@ -325,7 +350,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         try:
             lo, hi = search(p, guess, spread, seed)
         except UncleanSwitchError as exc:
-            if not verify or level == max_levels - 1:
+            # (a continuation has no push to refine: its outcomes are the push -> 0 limit's already)
+            if not verify or level == max_levels - 1 or p.protocol == "quasistatic":
                 if levels:
                     raise UncleanSwitchError(f"{exc}, after settings {'; '.join(_describe(lv.protocol) for lv in levels)}"
                                              f"; and at {_describe(p)}") from None
@@ -399,6 +425,12 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
             elif all(held[D] for D in ends if known["rate"][D]["outcome"] != ends[D]):
                 lv.joint = True  # the end the rate turned holds with both moved, the other does not
         big = [name for name in lv.flipped if name in lv.shifted and lv.big(name) and name not in lv.explained]
+        damped = [name for name in big if name in QS_MEASURED_ONLY]
+        if damped:
+            return Verdict("damping-dependent", levels, math.inf,
+                           "DAMPING-DEPENDENT: the snap's damping moved D* beyond the probe ("
+                           + ", ".join(f"{k} {lv.shift(k):+.1e}" for k in damped)
+                           + "); the outcome near D* depends on the dynamics of the snap, not only on the path")
         if not big:
             err = 0.5 * w + lv.hidden()
             measured = "; ".join(
@@ -408,9 +440,11 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                 for k in lv.shifted) or "no end flipped"
             return Verdict("converged", levels, err,
                            f"bracket half-width {0.5 * w:.1e} + largest distance to a checked setting's D* "
-                           f"{lv.hidden():.1e} ({measured}), with push / {PUSH_FACTOR:g}, "
-                           f"{'strain step' if p.protocol == 'quasistatic' else 'rate'} / {RATE_FACTOR:g}, "
-                           f"imperfection {checked[2][1]:.2g}"
+                           f"{lv.hidden():.1e} ({measured}), with "
+                           + (f"the strain step / {RATE_FACTOR:g}, Newton's tolerance / 10, the Hessian's "
+                              f"difference step / 10, the step-off / 10, the snap's damping x 2 and / 2"
+                              if p.protocol == "quasistatic" else
+                              f"push / {PUSH_FACTOR:g}, rate / {RATE_FACTOR:g}, imperfection {checked[2][1]:.2g}")
                            + (f", the rate from contact (not from eps = {p.slow_from:.4g})" if p.slow_window else "")
                            + (", the thin end in full (no early decision)" if p.decide_early else "")
                            + ", measured on this case")
@@ -453,5 +487,8 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
 
 def _describe(p: Protocol) -> str:
     name, value = _rate_value(p)
+    if p.protocol == "quasistatic":
+        return (f"check_strain {value if value is not None else 'default'}, force_tol {p.force_tol:.1e}, "
+                f"fd_step {p.fd_step:.1e}, kick {p.kick:.1e}")
     return (f"push {p.push:.1e}, {name} {value if value is not None else 'default'}, imperfection {p.imperfection:.1e}"
             + (f", rate from eps = {p.slow_from:.4g}" if p.slow_window else ""))

@@ -93,7 +93,7 @@ def _run_one(scene_dict: dict) -> dict:
         res = LammpsRunner(reuse_approach=True).run(scene)
     except ContactRegimeError as exc:
         return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
-    loose = {"diagnostics": res.diagnostics} if res.diagnostics.get("minimisations_above_tol") else {}
+    loose = {"diagnostics": res.diagnostics} if res.diagnostics else {}
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
                 wall_s=res.wall_s, steps=res.steps, **loose)
 
@@ -151,7 +151,9 @@ class Evaluator:
         dicts = [s.to_dict() for s in scenes]
         if self.pool is None:
             return [_run_one(d) for d in dicts]
-        if os.environ.get(NO_DISK):  # no disk cache: nothing to share a path through
+        if os.environ.get(NO_DISK) or all(s.protocol.protocol == "quasistatic" for s in scenes):
+            # no disk cache: nothing to share a path through; quasi-static runs keep their
+            # approach path in each worker (beadchain.engine.continuation)
             return list(self.pool.map(_run_one, dicts))
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
         for i, sc in enumerate(scenes):
@@ -226,9 +228,11 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     (:mod:`beadchain.search.convergence`), refining the settings and searching on until every
     check holds.  ``verify=False`` skips the checks (the result says so).
 
-    ``protocol`` None starts from the settings measured to be fastest for the pair's regime
-    (:func:`beadchain.search.start.first_settings`: the default Protocol, with a faster first
-    rate where its rate check has been measured to hold); a Protocol is used as given.
+    ``protocol`` None is the quasi-static protocol (the continuation of
+    :mod:`beadchain.engine.continuation`, MODEL.md's rate -> 0 and push -> 0 limit computed
+    directly); a Protocol is used as given (``Protocol()`` for damped dynamics, whose search starts
+    faster where :func:`beadchain.search.start.first_settings` was measured to hold when
+    ``protocol=first_settings(t, T, N)``).
 
     ``guess`` and ``spread`` (relative) set where the search starts; they change the number
     of runs, not the bracket.  ``decide_early`` (default) ends thin-side runs as soon as the thin
@@ -240,7 +244,9 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     t, T, N = pair.t, pair.T, pair.N
     if protocol is not None and not isinstance(protocol, Protocol):
         raise ParameterError("protocol", protocol, "must be a beadchain.Protocol or None")
-    protocol = (protocol or first_settings(t, T, N)).replace(decide_early=decide_early)
+    protocol = protocol or Protocol(protocol="quasistatic")
+    # the early decision is the dynamic protocol's shortcut (a continuation ends at the snap anyway)
+    protocol = protocol.replace(decide_early=decide_early and protocol.protocol == "dynamic")
     pair.at(t + T, protocol)  # validates the protocol
     dmin = 0.5 * (t + T) * (1.0 + 1e-6)
     check_tol(tol, dmin)

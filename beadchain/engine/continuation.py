@@ -1,0 +1,642 @@
+"""The quasi-static protocol: MODEL.md's rate -> 0 limit computed directly, by continuation.
+
+The strain is stepped and, at every step, the equilibrium is found by Newton's method on the
+forces of a LAMMPS instance (:class:`beadchain.engine.forcefield.LammpsForceField`), with a secant
+predictor and adaptive steps.  A step is accepted only on a *stable* equilibrium: the Hessian of the
+free coordinates (finite differences of LAMMPS forces) factorises as positive definite.  There is no
+push, no imperfection and no rate:
+
+- **Before contact** each beam follows its own path, which does not depend on D, so it is computed
+  once per pair (:class:`ApproachPath`): straight up to its buckling strain (located as the strain at
+  which the straight chain's smallest Hessian eigenvalue crosses zero), then buckled, the thin beam to
+  +x and the thick one to -x, toward each other: the push -> 0 limit, chosen directly.  A run at D
+  starts from the path's last state before beams D apart would overlap.
+- **After contact** the pair is followed as one system.  Where a step cannot be accepted (the
+  equilibrium ahead is unstable, or Newton finds none near: a fold), the step is halved until it is
+  shorter than ``check_strain``: the strain of the event is located to that tolerance.  There the
+  state steps off along the softest eigenvector of the last stable state (``kick`` x t, a little
+  further on in strain): the vanishing generic imperfection, exactly.  If a stable equilibrium lies
+  nearby (a saddle-free Newton iteration reaches one within a small radius: a supercritical
+  branch, or a step that Newton could not take) the continuation goes on from it; otherwise the beams
+  snap, and LAMMPS's damped dynamics carries the snap at fixed strain (the damping of the dynamic
+  protocol) until the outcome is decided, or the beams settle and the continuation goes on.
+
+The outcome criterion, the series and the dump are those of every run (:mod:`beadchain.model.outcome`,
+:mod:`beadchain.engine.runner`).  Numerical settings (all in :class:`beadchain.Protocol`):
+``check_strain`` (the event tolerance; the largest step is ``MAX_STEP`` x that), ``force_tol``
+(Newton), ``fd_step`` (the Hessian's finite-difference step, in units of t), ``kick`` and
+``damping_ratio`` (the snap).  A D* search checks each on the case at hand
+(:mod:`beadchain.search.convergence`).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+import tempfile
+from typing import Callable, List, Optional
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import BudgetExceededError, SimulationError
+from ..model import theory
+from ..model.outcome import state as outcome_state
+from ..model.scene import Scene
+from .forcefield import LammpsForceField, OutsideBox
+from .inputs import write_frame
+from .numerics import Numerics
+from .result import STATE_CODES
+
+# the largest strain step, in units of check_strain, after contact and before it
+MAX_STEP = 400
+MAX_STEP_APPROACH = 4000
+FIRST_STEP = 16  # the first step after a start or an event, in units of check_strain
+NEWTON_ITERATIONS = 8  # Newton iterations per strain step before the step is halved
+CHORD_ITERATIONS = 3  # of those, the first ones reuse the last accepted state's Hessian
+# a corrector that moves the state by more than this fraction of the predicted step (plus a
+# floor of JUMP_FLOOR t) is taken for a jump to another branch, and the step is halved
+JUMP = 1.0
+JUMP_FLOOR = 0.01
+# the state steps off this many event tolerances past the located event
+STEP_OFF = 10
+# a stable state found after the kick counts as "nearby" within this radius (units of t, the
+# largest node displacement from the kicked state): further is a snap, left to the dynamics
+NEARBY = 0.2
+SADDLE_FREE_ITERATIONS = 40
+# the snap's dynamics hands back to the continuation once the kinetic energy is below this
+# fraction of the thin beam's compression energy and a stable equilibrium lies nearby
+SETTLED = 1e-6
+SNAP_PERIODS = 400  # the snap's dynamics may last this many periods of the thin beam's slowest mode
+FAR = 2.0  # the approach path's centre-line distance: the beams never meet
+
+
+@dataclass
+class Settings:
+    """The continuation's numbers, resolved for a scene."""
+
+    eps_tol: float  # events located to this strain
+    ftol: float  # Newton: largest force component below this
+    h: float  # the Hessian's finite-difference step
+    kick: float  # step-off amplitude (largest node displacement), signed
+    gamma: float  # damping rate of the snap's dynamics
+    dt: float
+    eps_max: float
+
+    @classmethod
+    def of(cls, scene: Scene, num: Numerics) -> "Settings":
+        p = scene.protocol
+        return cls(eps_tol=num.check_strain, ftol=p.force_tol * theory.push_per_node(scene.t, scene.N, scene.t),
+                   h=p.fd_step * scene.t, kick=p.kick * scene.t, gamma=num.gamma, dt=num.dt, eps_max=num.eps_max)
+
+    def key(self, scene: Scene) -> tuple:
+        """What the approach path depends on (not D, not the snap's settings)."""
+        return (scene.t, scene.T, scene.N, scene.Ec, self.eps_tol, self.ftol, self.h, self.eps_max)
+
+
+class Stiffness:
+    """A Hessian and its factorisation: Cholesky where it is positive definite (a stable state), LU
+    otherwise; ``solve`` serves Newton's steps, ``stable`` the acceptance of a state."""
+
+    def __init__(self, H: np.ndarray):
+        self.H = H
+        try:
+            self.cho = scipy.linalg.cho_factor(H, check_finite=False)
+            self.lu = None
+        except np.linalg.LinAlgError:
+            self.cho = None
+            self.lu = scipy.linalg.lu_factor(H, check_finite=False)
+
+    @property
+    def stable(self) -> bool:
+        return self.cho is not None
+
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        if self.cho is not None:
+            return scipy.linalg.cho_solve(self.cho, f, check_finite=False)
+        return scipy.linalg.lu_solve(self.lu, f, check_finite=False)
+
+
+def softest(H: np.ndarray):
+    """The smallest eigenvalue of H and its eigenvector, signed so that its largest entry is positive."""
+    w, v = scipy.linalg.eigh(H, subset_by_index=[0, 0], check_finite=False)
+    v = v[:, 0]
+    if v[np.argmax(np.abs(v))] < 0:
+        v = -v
+    return float(w[0]), v
+
+
+class Solver:
+    """Newton's method and stability on one force field."""
+
+    def __init__(self, ff: LammpsForceField, s: Settings):
+        self.ff, self.s = ff, s
+        self.hessians = 0
+        self.newton = 0
+
+    def stiffness(self, q) -> Stiffness:
+        self.hessians += 1
+        return Stiffness(self.ff.hessian(q, self.s.h))
+
+    def equilibrium(self, q0: np.ndarray, eps: float, K0: Optional[Stiffness] = None, limit: Optional[float] = None):
+        """Newton from q0 at strain eps: (q, its Stiffness) on convergence, None otherwise.  The
+        first CHORD_ITERATIONS reuse K0 (the chord method), later ones a fresh Hessian;
+        ``limit`` bounds the corrector's displacement from q0."""
+        self.ff.set_strain(eps)
+        q = q0.copy()
+        K = K0
+        for it in range(NEWTON_ITERATIONS):
+            try:
+                f = self.ff.forces(q)
+            except OutsideBox:
+                return None
+            if not np.all(np.isfinite(f)):
+                return None
+            if np.max(np.abs(f)) < self.s.ftol:
+                try:
+                    return q, self.stiffness(q)
+                except OutsideBox:
+                    return None
+            if K is None or (K is K0 and it >= CHORD_ITERATIONS):
+                try:
+                    K = self.stiffness(q)
+                except OutsideBox:
+                    return None
+            dq = K.solve(f)
+            self.newton += 1
+            if not np.all(np.isfinite(dq)) or (limit is not None and np.max(np.abs(dq)) > 2.0 * limit):
+                return None
+            q = q + dq
+            if limit is not None and np.max(np.abs(q - q0)) > limit:
+                return None
+        return None
+
+    def saddle_free(self, q0: np.ndarray, eps: float, radius: float):
+        """A stable equilibrium near q0 at strain eps by saddle-free Newton steps (|eigenvalues| in
+        place of the eigenvalues, so negative curvature is descended), each at most radius / 4,
+        never further than ``radius`` from q0: (q, H) or None."""
+        self.ff.set_strain(eps)
+        q = q0.copy()
+        for _ in range(SADDLE_FREE_ITERATIONS):
+            try:
+                f = self.ff.forces(q)
+                H = self.ff.hessian(q, self.s.h)
+            except OutsideBox:
+                return None
+            self.hessians += 1
+            if np.max(np.abs(f)) < self.s.ftol:
+                K = Stiffness(H)
+                return (q, K) if K.stable else None
+            w, V = scipy.linalg.eigh(H, check_finite=False)
+            aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
+            dq = V @ ((V.T @ f) / aw)
+            big = np.max(np.abs(dq))
+            if big > 0.25 * radius:
+                dq *= 0.25 * radius / big
+            q = q + dq
+            if np.max(np.abs(q - q0)) > radius:
+                return None
+        return None
+
+
+@dataclass
+class Branch:
+    """Accepted states of one path: strains, free coordinates, Hessian of the last."""
+
+    eps: List[float] = field(default_factory=list)
+    q: List[np.ndarray] = field(default_factory=list)
+    K: Optional[Stiffness] = None
+
+    def add(self, eps, q, K):
+        self.eps.append(float(eps))
+        self.q.append(q)
+        self.K = K
+
+    def predict(self, eps: float) -> np.ndarray:
+        """Secant predictor from the last two states (the last state alone at a start)."""
+        if len(self.eps) < 2 or self.eps[-1] == self.eps[-2]:
+            return self.q[-1].copy()
+        a = (eps - self.eps[-1]) / (self.eps[-1] - self.eps[-2])
+        return self.q[-1] + a * (self.q[-1] - self.q[-2])
+
+    def restart(self):
+        """Forget the secant (after an event or a jump in state)."""
+        del self.eps[:-1], self.q[:-1]
+
+
+def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: float,
+               accept: Callable[[np.ndarray], bool] = lambda q: True):
+    """One accepted step of at most h along ``branch``: (new h) on success, or None where the step was
+    halved below eps_tol without a stable equilibrium ahead (an event at branch.eps[-1])."""
+    s = solver.s
+    while h >= eps_tol:
+        eps = branch.eps[-1] + h
+        pred = branch.predict(eps)
+        move = np.max(np.abs(pred - branch.q[-1]))
+        limit = JUMP * move + JUMP_FLOOR * solver.ff.scene.t
+        found = solver.equilibrium(pred, eps, branch.K, limit=limit)
+        if found is not None and found[1].stable and accept(found[0]):
+            branch.add(eps, *found)
+            return min(max_h, 2.0 * h)
+        h *= 0.5
+    return None
+
+
+class ApproachPath:
+    """Both beams far apart, from eps = 0: the path before contact that every D shares.
+
+    States are kept in coordinates relative to each beam's centre line, with ``dc``, the largest D
+    at which beams in that state would overlap (increasing along the path: the beams bow toward
+    each other).  Extended on demand, up to eps_max.
+    """
+
+    def __init__(self, scene: Scene, num: Numerics, s: Settings):
+        from .approach import overlap_distance
+
+        self._overlap = overlap_distance
+        self.scene, self.num, self.s = scene, num, s
+        self.tmp = tempfile.TemporaryDirectory(prefix="beadchain-path-")
+        self.ff = LammpsForceField(scene, Path(self.tmp.name), num, D=FAR)
+        self.solver = Solver(self.ff, s)
+        n = self.ff.n // 2
+        self.thin_dofs = np.arange(n)
+        self.thick_dofs = np.arange(n, self.ff.n)
+        self.eb = {"thin": self._buckling(self.thin_dofs, scene.t), "thick": self._buckling(self.thick_dofs, scene.T)}
+        self.eps: List[float] = []
+        self.rel: List[np.ndarray] = []
+        self.dc: List[float] = []
+        self.branch = Branch()
+        self.done = False
+        self.wall = 0.0
+        self._start()
+
+    # ---- the straight chains' loss of stability
+    def _lam(self, eps: float, dofs: np.ndarray) -> float:
+        self.ff.set_strain(eps)
+        H = self.ff.hessian(self.ff.q_straight(eps), self.s.h)
+        return float(scipy.linalg.eigvalsh(H[np.ix_(dofs, dofs)], subset_by_index=[0, 0], check_finite=False)[0])
+
+    def _buckling(self, dofs: np.ndarray, tau: float) -> float:
+        """The strain at which the straight chain's smallest eigenvalue crosses zero (to eps_tol / 100)."""
+        import scipy.optimize
+
+        guess = theory.buckling_strain(tau, self.scene.N)
+        lo, hi = 0.9 * guess, 1.1 * guess
+        while self._lam(lo, dofs) <= 0:
+            lo *= 0.8
+        while self._lam(hi, dofs) >= 0:
+            hi *= 1.25
+            if hi > 0.9:
+                raise SimulationError(f"the straight chain of thickness {tau:g} never loses stability")
+        return float(scipy.optimize.brentq(lambda e: self._lam(e, dofs), lo, hi, xtol=1e-3 * self.s.eps_tol,
+                                           rtol=1e-14))
+
+    def _mode(self, eps: float, dofs: np.ndarray) -> np.ndarray:
+        """The straight chain's buckling mode at its buckling strain (x components only, in the
+        full coordinate vector), scaled to a mean lateral deflection of 1."""
+        self.ff.set_strain(eps)
+        H = self.ff.hessian(self.ff.q_straight(eps), self.s.h)
+        _, v = softest(H[np.ix_(dofs, dofs)])
+        full = np.zeros(self.ff.n)
+        full[dofs] = v
+        full[1::2] = 0.0  # lateral only (the mode's axial part is second order)
+        xs = full[dofs][0::2]
+        return full / np.mean(xs)
+
+    def _buckle(self, q: np.ndarray, beam: str, sign: float) -> np.ndarray:
+        """Put a beam onto its buckled branch just past its buckling strain: its mode at the
+        mean deflection sqrt(eps - eps_b) / pi of the freely buckled beam, to the side ``sign``."""
+        eb = self.eb[beam]
+        dofs = self.thin_dofs if beam == "thin" else self.thick_dofs
+        eps = eb + FIRST_STEP * self.s.eps_tol
+        out = q.copy()
+        out[dofs] = self.ff.q_straight(eps)[dofs]
+        out += sign * math.sqrt(eps - eb) / math.pi * self._mode(eb, dofs)
+        found = self.solver.saddle_free(out, eps, radius=10.0 * max(self.scene.T, math.sqrt(eps - eb)))
+        if found is None:
+            raise SimulationError(f"the {beam} beam's buckled branch was not found past eps_b = {eb:.6g}")
+        qn, H = found
+        d = np.mean(qn[dofs][0::2] - self.ff.q_straight(eps)[dofs][0::2])
+        if not sign * d > 0:
+            raise SimulationError(f"the {beam} beam buckled to the wrong side past eps_b = {eb:.6g}")
+        self.branch.add(eps, qn, H)
+        self.branch.restart()
+        return qn
+
+    def _start(self):
+        # straight up to the thin beam's buckling strain: exact, nothing to compute but the sample
+        for eps in (0.0, self.eb["thin"]):
+            self._keep(eps, self.ff.q_straight(eps))
+        self._buckle(self.ff.q_straight(self.eb["thin"]), "thin", +1.0)
+        self._keep(self.branch.eps[-1], self.branch.q[-1])
+        self.h = FIRST_STEP * self.s.eps_tol
+        self.thick_buckled = False
+
+    def _keep(self, eps: float, q: np.ndarray):
+        rel = self.ff.positions(q) if self.ff.eps == eps else None
+        if rel is None:
+            self.ff.set_strain(eps)
+            rel = self.ff.positions(q)
+        rel = rel.copy()
+        per = self.scene.N + 3
+        rel[:per, 0] += 0.5 * FAR
+        rel[per:, 0] -= 0.5 * FAR
+        self.eps.append(float(eps))
+        self.rel.append(rel)
+        self.dc.append(self._overlap(rel, self.scene.N, self.scene.t, self.scene.T))
+
+    def extend(self, D: float) -> None:
+        """Extend the path until beams D apart would overlap, or to eps_max."""
+        t0 = time.perf_counter()
+        max_h = MAX_STEP_APPROACH * self.s.eps_tol
+        while not self.done and self.dc[-1] < D:
+            eps0 = self.branch.eps[-1]
+            if not self.thick_buckled and eps0 + self.h >= self.eb["thick"]:
+                if eps0 < self.eb["thick"]:  # the last state with the thick beam straight: at its eps_b
+                    self.ff.set_strain(self.eb["thick"])
+                    q = self.branch.predict(self.eb["thick"])
+                    found = self.solver.equilibrium(q, self.eb["thick"], self.branch.K)
+                    if found is None:
+                        raise SimulationError("the approach path failed at the thick beam's buckling strain")
+                    self._keep(self.eb["thick"], found[0])
+                    q = found[0]
+                else:
+                    q = self.branch.q[-1]
+                self._buckle(q, "thick", -1.0)
+                self._keep(self.branch.eps[-1], self.branch.q[-1])
+                self.thick_buckled = True
+                self.h = FIRST_STEP * self.s.eps_tol
+                continue
+            h = min(self.h, self.s.eps_max - eps0) if eps0 < self.s.eps_max else 0.0
+            if h <= 0:
+                self.done = True
+                break
+            if not self.thick_buckled:
+                h = min(h, self.eb["thick"] - eps0) if self.eb["thick"] > eps0 else h
+            new = step_along(self.solver, self.branch, h, max_h, self.s.eps_tol)
+            if new is None:
+                raise SimulationError(f"the approach path of {self.scene} lost stability at eps = {eps0:.6g}, "
+                                      "before contact (a lone buckled beam should not)")
+            self.h = new
+            self._keep(self.branch.eps[-1], self.branch.q[-1])
+            if self.branch.eps[-1] >= self.s.eps_max:
+                self.done = True
+        self.wall += time.perf_counter() - t0
+
+    def before(self, D: float) -> Optional[int]:
+        """Index of the last state before beams D apart overlap (None: they never do up to eps_max)."""
+        self.extend(D)
+        dc = np.asarray(self.dc)
+        hit = np.nonzero(dc >= D)[0]
+        if len(hit) == 0:
+            return None
+        return int(hit[0]) - 1
+
+
+_PATHS: dict = {}  # per process: the approach paths of the pairs run here, the newest last
+KEEP_PATHS = 8
+
+
+def approach_path(scene: Scene, num: Numerics, s: Settings) -> ApproachPath:
+    """The approach path of the scene's pair (shared by every D, kept per process)."""
+    k = s.key(scene)
+    path = _PATHS.pop(k, None)
+    if path is None:
+        path = ApproachPath(scene.replace(D=FAR), num, s)
+    _PATHS[k] = path
+    while len(_PATHS) > KEEP_PATHS:
+        _PATHS.pop(next(iter(_PATHS))).ff.close()
+    return path
+
+
+@dataclass
+class Event:
+    """A loss of stability on the way: where, how it was left, and the softest eigenvalue."""
+
+    eps: float
+    kind: str  # 'continued' (a stable state nearby) or 'snap' (dynamics)
+    lam: float
+    symmetric: bool  # the softest mode even under y -> -y
+
+
+class ContinuationRun:
+    """One quasi-static run of a scene: the approach path, contact, continuation, events, snaps."""
+
+    def __init__(self, scene: Scene, folder: Path, num: Numerics, dump_path: Optional[Path] = None,
+                 progress=None, wall_limit: Optional[float] = None):
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)  # matrices of a few hundred rows: threads cost more than they give
+        self.scene, self.num = scene, num
+        self.s = Settings.of(scene, num)
+        self.path = approach_path(scene, num, self.s)
+        self.ff = LammpsForceField(scene, Path(folder), num)
+        self.solver = Solver(self.ff, self.s)
+        self.rows: list = []
+        self.events: List[Event] = []
+        self.frame_eps: list = []
+        self.dump_path = dump_path
+        self.progress = progress
+        self.md_steps = 0
+        self.accepted = 0
+        self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
+        self.start = time.perf_counter()
+        per = scene.N + 3
+        self.mirror = self._mirror_map(per)
+
+    # ---------------------------------------------------------------- observations
+    def _mirror_map(self, per: int) -> np.ndarray:
+        """Index map and signs of y -> -y on the free coordinates (node j <-> N - j, y -> -y)."""
+        n = self.scene.N - 1
+        idx = np.empty(self.ff.n, dtype=int)
+        sign = np.ones(self.ff.n)
+        for b in (0, n):
+            for i in range(n):
+                k = b + (n - 1 - i)
+                idx[2 * (b + i)], idx[2 * (b + i) + 1] = 2 * k, 2 * k + 1
+                sign[2 * (b + i) + 1] = -1.0
+        return np.stack([idx, sign])
+
+    def deflections(self, q: np.ndarray) -> tuple:
+        xy = np.reshape(q, (-1, 2))
+        n = self.scene.N - 1
+        return float(np.mean(xy[:n, 0]) + 0.5 * self.scene.D), float(np.mean(xy[n:, 0]) - 0.5 * self.scene.D)
+
+    def observe(self, eps: float, q: np.ndarray, contact: bool) -> int:
+        dthin, dthick = self.deflections(q)
+        st = int(outcome_state(np.array([eps]), np.array([dthin]), np.array([dthick]), self.num.to_dict())[0])
+        self.rows.append((eps, dthin, dthick, float(contact), float(st)))
+        if self.dump_path is not None:
+            self.ff.set_strain(eps)
+            self.ff._place(q)
+            self.ff.lmp.command(write_frame(self.dump_path, append=bool(self.frame_eps)))
+            self.frame_eps.append(float(eps))
+        return st
+
+    def touching(self, q: np.ndarray) -> bool:
+        return len(self.ff.contact_pairs(q)) > 0
+
+    def _budget(self, eps: float):
+        if time.perf_counter() - self.start > self.wall_limit:
+            raise BudgetExceededError(f"run exceeded its wall-time budget of {self.wall_limit:g} s (--wall-limit) at "
+                                      f"eps = {eps:.5g}; raise --wall-limit")
+
+    # ---------------------------------------------------------------- the run
+    def run(self):
+        """(outcome, eps_contact)."""
+        D = self.scene.D
+        k = self.path.before(D)
+        if k is None:
+            return "no-contact", None
+        eps0 = self.path.eps[k]
+        rel = self.path.rel[k]
+        self.ff.set_strain(eps0)
+        full = rel.copy()
+        per = self.scene.N + 3
+        full[:per, 0] -= 0.5 * D
+        full[per:, 0] += 0.5 * D
+        q = full[self.ff.free_ids].ravel()
+        found = self.solver.equilibrium(q, eps0)
+        if found is None or not found[1].stable:
+            raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
+        branch = Branch()
+        branch.add(eps0, *found)
+        self.observe(eps0, found[0], False)
+        eps_c = None
+        h = FIRST_STEP * self.s.eps_tol
+        max_h = MAX_STEP * self.s.eps_tol
+        while True:
+            eps = branch.eps[-1]
+            self._budget(eps)
+            if eps >= self.s.eps_max:
+                return ("no-contact" if eps_c is None else "unresolved"), eps_c
+            if eps_c is None:
+                # before contact: steps that do not reach the overlap; the overlap is located by bisection
+                new = step_along(self.solver, branch, min(h, self.s.eps_max - eps), max_h, self.s.eps_tol,
+                                 accept=lambda qq: not self.touching(qq))
+                if new is None:  # the next step touches at every step length down to eps_tol: contact
+                    eps_c = branch.eps[-1] + 0.5 * self.s.eps_tol
+                    h = FIRST_STEP * self.s.eps_tol
+                    self.observe(branch.eps[-1], branch.q[-1], True)
+                    branch.restart()
+                    continue
+                h = new
+                self.observe(branch.eps[-1], branch.q[-1], False)
+                continue
+            new = step_along(self.solver, branch, min(h, self.s.eps_max - eps), max_h, self.s.eps_tol)
+            if new is not None:
+                h = new
+                st = self.observe(branch.eps[-1], branch.q[-1], True)
+                self.accepted += 1
+                if st in STATE_CODES:
+                    return STATE_CODES[st], eps_c
+                if self.progress is not None:
+                    self.progress(dict(step=int(1000 * eps / self.s.eps_max), max_steps=1000, eps=eps, phase="contact",
+                                       wall_s=time.perf_counter() - self.start))
+                continue
+            # an event at branch.eps[-1]: step off along the softest mode of the last stable state
+            outcome = self.event(branch)
+            if outcome is not None:
+                return outcome, eps_c
+            h = FIRST_STEP * self.s.eps_tol
+
+    def event(self, branch: Branch) -> Optional[str]:
+        """Leave the last stable state at a loss of stability: the outcome if the snap decided
+        one, else None with ``branch`` moved on to the stable state reached."""
+        lam, v = softest(branch.K.H)
+        mirrored = self.mirror[1] * v[self.mirror[0].astype(int)]
+        symmetric = float(np.dot(mirrored, v)) > 0
+        eps = branch.eps[-1] + STEP_OFF * self.s.eps_tol
+        pred = branch.predict(eps)
+        kicked = pred + self.s.kick * v / np.max(np.abs(v))
+        found = self.solver.saddle_free(kicked, eps, radius=NEARBY * self.scene.t)
+        if found is not None:
+            self.events.append(Event(branch.eps[-1], "continued", lam, symmetric))
+            branch.add(eps, *found)
+            branch.restart()
+            st = self.observe(eps, found[0], True)
+            return STATE_CODES.get(st)
+        self.events.append(Event(branch.eps[-1], "snap", lam, symmetric))
+        found = self.snap(kicked, eps)
+        if found is None:
+            return STATE_CODES[int(self.rows[-1][4])]
+        branch.add(eps, *found)
+        branch.restart()
+        st = self.observe(eps, found[0], True)
+        return STATE_CODES.get(st)
+
+    def snap(self, q: np.ndarray, eps: float) -> Optional[np.ndarray]:
+        """Damped dynamics at fixed strain from q at rest.  Returns None once the outcome is decided
+        (the last row says which), or (q, Stiffness) of the stable state the beams settle in undecided."""
+        lmp, ff = self.ff.lmp, self.ff
+        ff.set_strain(eps)
+        ff._place(q)
+        v = lmp.numpy.extract_atom("v")
+        v[:, :] = 0.0
+        m = dict(thin=self.scene.t / self.scene.N, thick=self.scene.T / self.scene.N)
+        lmp.commands_list([
+            f"timestep {self.s.dt:.17g}",
+            "fix snap_nve free nve",
+            f"fix snap_damp_thin thinfree viscous {self.s.gamma * m['thin']:.17g}",
+            f"fix snap_damp_thick thickfree viscous {self.s.gamma * m['thick']:.17g}",
+        ])
+        period = 2.0 * math.pi / self.num.omega1_thin
+        chunk = max(10, int(period / 40.0 / self.s.dt))
+        limit = int(SNAP_PERIODS * period / self.s.dt)
+        scale = 0.5 * self.scene.t * eps**2  # the thin beam's compression energy: what a snap releases is of this order
+        first = True
+        done = 0
+        settled = SETTLED * scale
+        try:
+            while done < limit:
+                lmp.command(f"run {chunk} pre {'yes' if first else 'no'} post no")
+                first = False
+                done += chunk
+                self.md_steps += chunk
+                x = lmp.numpy.extract_atom("x")
+                qq = np.array(x[ff.free_local, :2]).ravel()
+                if not np.all(np.isfinite(qq)):
+                    raise SimulationError(f"the snap's dynamics at eps = {eps:.6g} blew up (lower --dt-factor)")
+                st = self.observe(eps, qq, self.touching(qq))
+                if st in STATE_CODES:
+                    return None
+                ke = self._kinetic()
+                if ke < settled:
+                    # nearly at rest: a stable equilibrium close by ends the snap (Newton with the
+                    # Hessian instead of waiting for the slowest modes to creep in)
+                    lmp.commands_list(["unfix snap_nve", "run 0 post no"])
+                    found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
+                    lmp.commands_list(["fix snap_nve free nve"])
+                    first = True
+                    if found is not None:
+                        return found
+                    settled *= 0.01  # not yet: try again once the motion has died down further
+                    ff._place(qq)
+                self._budget(eps)
+            raise SimulationError(f"the snap at eps = {eps:.6g} did not settle in {SNAP_PERIODS} periods of the "
+                                  "thin beam's slowest mode (raise --damping-ratio)")
+        finally:
+            # the fixes go, and one run with set-up (pre yes) rebuilds LAMMPS's lists of them: a later
+            # "run 1 pre no" with stale lists would use freed fixes
+            lmp.commands_list(["unfix snap_nve", "unfix snap_damp_thin", "unfix snap_damp_thick", "run 0 post no"])
+            v = lmp.numpy.extract_atom("v")
+            v[:, :] = 0.0
+
+    def _kinetic(self) -> float:
+        v = self.ff.lmp.numpy.extract_atom("v")
+        vv = np.array(v[self.ff.free_local, :2])
+        n = len(self.ff.free_j)
+        return 0.5 * (self.scene.t * np.sum(vv[:n] ** 2) + self.scene.T * np.sum(vv[n:] ** 2)) / self.scene.N
+
+    def series(self) -> np.ndarray:
+        return np.asarray(self.rows, dtype=float).reshape(-1, 5)
+
+    def diagnostics(self) -> dict:
+        return dict(strain_steps=self.accepted, force_calls=self.ff.calls + 0, hessians=self.solver.hessians,
+                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
+                    events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
+                    approach_wall_s=round(self.path.wall, 4))
+
+    def close(self):
+        self.ff.close()

@@ -1,0 +1,209 @@
+"""The quasi-static protocol (beadchain.engine.continuation): LAMMPS as a force engine, checked
+against MODEL.md's energy in beadchain.model.energy, and its outcomes and D* against the theory
+and the dynamic protocol's converged references (data/results/regimes.csv)."""
+import csv
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import beadchain as bc
+from beadchain.cli import main
+from beadchain.engine.continuation import ContinuationRun
+from beadchain.engine.forcefield import LammpsForceField
+from beadchain.engine.numerics import resolve
+from beadchain.model import theory
+from beadchain.model.energy import BeamConstants, chain_energy_forces, contact_energy_forces
+
+QS = bc.Protocol(protocol="quasistatic")
+REGIMES = Path(__file__).resolve().parent.parent / "data" / "results" / "regimes.csv"
+
+
+def reference(N, t, T):
+    """The dynamic protocol's converged reference D* +- err of a regime pair (data/results/regimes.csv,
+    written by scripts/regimes.py)."""
+    for r in csv.DictReader(open(REGIMES)):
+        if int(r["N"]) == N and float(r["t"]) == t and float(r["T"]) == T:
+            return float(r["ref_dstar"]), float(r["ref_err"])
+    raise KeyError((N, t, T))
+
+
+def _touching_state(ff, eps, depth):
+    """Both chains bowed toward each other (thin to +x, thick to -x) so that their middle beads
+    overlap by about ``depth``, at strain eps: free coordinates."""
+    s = ff.scene
+    q = ff.q_straight(eps).reshape(-1, 2).copy()
+    n = s.N - 1
+    j = np.arange(1, s.N)
+    shape = np.sin(np.pi * j / s.N) ** 2
+    gap = s.D - 0.5 * (s.t + s.T)
+    q[:n, 0] += (0.5 * gap + 0.5 * depth) * shape
+    q[n:, 0] -= (0.5 * gap + 0.5 * depth) * shape
+    return q.ravel()
+
+
+def _model_forces(scene, full):
+    """Forces of MODEL.md's energy (beadchain.model.energy, no LAMMPS) on every bead."""
+    per = scene.N + 3
+    _, f1 = chain_energy_forces(full[:per], BeamConstants(scene.t, scene.N))
+    _, f2 = chain_energy_forces(full[per:], BeamConstants(scene.T, scene.N))
+    _, c1, c2 = contact_energy_forces(full[:per], full[per:], scene.t, scene.T, scene.Ec)
+    return np.vstack([f1 + c1, f2 + c2])
+
+
+@pytest.mark.parametrize("N", [4, 62])
+def test_lammps_hessian_equals_the_model_energys_with_contacts(N):
+    """The Hessian of the free coordinates from coloured central differences of LAMMPS forces
+    equals the one from MODEL.md's forces in beadchain.model.energy (central differences of
+    each coordinate in turn, no colouring), with beads of the two beams in contact: to 1e-6 of
+    its largest entry (the bending remainder is a spline table in LAMMPS), and the forces to 1e-9."""
+    scene = bc.Scene(0.02, 0.03, N, 0.07, protocol=QS)
+    num = resolve(scene)
+    with tempfile.TemporaryDirectory() as tmp:
+        ff = LammpsForceField(scene, Path(tmp), num)
+        try:
+            eps = 0.004
+            ff.set_strain(eps)
+            q = _touching_state(ff, eps, depth=2e-4)
+            assert len(ff.contact_pairs(q)) > 0, "the state must have beads in contact"
+            f_lmp = ff.forces(q)
+            H_lmp = ff.hessian(q, 1e-6 * scene.t)
+            full = ff.positions(q)
+        finally:
+            ff.close()
+    free = ff.free_ids
+    f_model = _model_forces(scene, full)[free].ravel()
+    assert np.max(np.abs(f_lmp - f_model)) < 1e-9 * np.max(np.abs(f_model))
+    h = 1e-6 * scene.t
+    H_model = np.zeros_like(H_lmp)
+    for k in range(len(q)):
+        for sign in (1.0, -1.0):
+            x = full.copy()
+            x[free[k // 2], k % 2] += sign * h
+            H_model[:, k] -= sign * _model_forces(scene, x)[free].ravel() / (2 * h)
+    H_model = 0.5 * (H_model + H_model.T)
+    scale = np.max(np.abs(H_model))
+    assert np.max(np.abs(H_lmp - H_model)) < 1e-6 * scale
+    # the contact block is there: thin-thick entries are not all zero
+    n = len(q) // 2
+    assert np.max(np.abs(H_lmp[:n, n:])) > 1e-3 * scale
+
+
+def test_hessian_is_symmetric_before_symmetrising():
+    """Each entry is measured twice (rows i, j of two colour groups): the two agree to 1e-8 of the
+    largest entry, so the central differences resolve the Hessian, not the round-off."""
+    scene = bc.Scene(0.02, 0.03, 62, 0.07, protocol=QS)
+    with tempfile.TemporaryDirectory() as tmp:
+        ff = LammpsForceField(scene, Path(tmp), resolve(scene))
+        try:
+            ff.set_strain(0.004)
+            q = _touching_state(ff, 0.004, depth=2e-4)
+            H = ff.hessian(q, 1e-6 * scene.t)
+            # the same differences, not symmetrised
+            groups = ff.colours(q)
+            A = np.zeros_like(H)
+            for group in groups:
+                for comp in (0, 1):
+                    dq = np.zeros(ff.n)
+                    dq[[2 * i + comp for i in group]] = 1e-6 * scene.t
+                    dg = -(ff.forces(q + dq) - ff.forces(q - dq)) / (2e-6 * scene.t)
+                    for i in group:
+                        rows = np.array([[2 * k, 2 * k + 1] for k in ff._reach[i]]).ravel()
+                        A[rows, 2 * i + comp] = dg[rows]
+        finally:
+            ff.close()
+    assert np.max(np.abs(A - A.T)) < 1e-8 * np.max(np.abs(A))
+    assert np.allclose(0.5 * (A + A.T), H, rtol=0, atol=1e-12 * np.max(np.abs(A)))
+
+
+@pytest.mark.parametrize("N,D,side", [(2, 0.1180, "thick"), (2, 0.1186, "thin"), (4, 0.1225, "thick"),
+                                      (4, 0.1233, "thin")])
+def test_outcomes_on_both_sides_of_dstar(N, D, side):
+    """(0.026, 0.072): the dynamic converged references put D* at 0.118261 (N = 2) and 0.122923
+    (N = 4); the continuation gives thick below and thin above, with one snap (a loss of
+    stability left by dynamics) at the end."""
+    res = bc.run(bc.Scene(0.026, 0.072, N, D, protocol=QS))
+    assert res.outcome == side
+    assert res.eps_contact is not None and res.eps_snap is not None and res.eps_snap >= res.eps_contact
+    assert res.diagnostics["events"][-1]["kind"] == "snap"
+
+
+def _run_with_kick(scene, kick):
+    num = resolve(scene.with_protocol(kick=kick))
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene.with_protocol(kick=kick), Path(tmp), num)
+        try:
+            outcome, eps_c = run.run()
+            return outcome, run.events, run.series()
+        finally:
+            run.close()
+
+
+@pytest.mark.parametrize("D", [0.0739, pytest.param(0.0733, marks=pytest.mark.slow)])
+def test_both_signs_of_the_step_off_give_the_same_outcome(D):
+    """N = 62 (0.02, 0.03): the collective state first loses stability to an antisymmetric mode;
+    stepping off along +v and -v (mirror images under y -> -y) gives the same outcome, the same
+    events and the same snapping strain."""
+    scene = bc.Scene(0.02, 0.03, 62, D, protocol=QS)
+    plus, ev_p, s_p = _run_with_kick(scene, 1e-4)
+    minus, ev_m, s_m = _run_with_kick(scene, -1e-4)
+    assert plus == minus == ("thin" if D > 0.0736 else "thick")
+    assert any(not e.symmetric for e in ev_p), "an antisymmetric loss of stability on the way"
+    assert [e.kind for e in ev_p] == [e.kind for e in ev_m]
+    assert [e.eps for e in ev_p] == pytest.approx([e.eps for e in ev_m], abs=1e-9)
+    assert s_p[-1, 0] == pytest.approx(s_m[-1, 0], abs=1e-9)
+
+
+def test_bellini_truss_dstar_as_t_plus_T_vanishes():
+    """N = 2: D* / (t + T) tends to the Bellini truss's leading order 1/2 + sqrt(xi_2 / 2)
+    (xi_2 = 1: 1.20711) as t + T -> 0; at t + T = 0.015 within 2e-4 of it, and closer than at
+    t + T = 0.06 (where the dynamic reference's lambda is 1.2069)."""
+    lam0 = 0.5 + math.sqrt(theory.xi(2) / 2.0)
+    small = bc.find_dstar(bc.Pair(0.005, 0.01, 2), tol=1e-6, verify=False)
+    assert small.lam == pytest.approx(lam0, abs=2e-4)
+    ref, _ = reference(2, 0.02, 0.04)
+    assert abs(small.lam - lam0) < abs(ref / 0.06 - lam0)
+
+
+def test_default_dstar_is_quasistatic_and_verified():
+    """find_dstar without a protocol runs the continuation and checks its own numerics at both
+    ends; N = 2 (0.026, 0.072) lies within the two errs of the dynamic converged reference."""
+    res = bc.find_dstar(bc.Pair(0.026, 0.072, 2), tol=1e-4, workers=2)
+    assert res.protocol["protocol"] == "quasistatic"
+    assert res.converged and res.err < 1e-4
+    assert {c["setting"] for c in res.checks} >= {"step", "newton", "fd", "kick", "damping x2", "damping /2"}
+    ref, ref_err = reference(2, 0.026, 0.072)
+    assert abs(res.dstar - ref) <= res.err + ref_err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("N,t,T", [(62, 0.02, 0.03), (4, 0.02, 0.025), (62, 0.05, 0.1)])
+def test_dstar_within_err_of_the_dynamic_converged_reference(N, t, T):
+    """Two protocols, one model: the quasi-static D* lies within the two errs combined of the
+    dynamic protocol's converged reference (N = 62 (0.02, 0.03): the first loss of stability
+    after contact is antisymmetric)."""
+    res = bc.find_dstar(bc.Pair(t, T, N), tol=1e-4, workers=2)
+    ref, ref_err = reference(N, t, T)
+    assert res.converged and res.err < 1e-4
+    assert abs(res.dstar - ref) <= res.err + ref_err
+
+
+@pytest.mark.slow
+def test_contact_before_buckling_is_reported_not_clean():
+    """N = 4 (0.01, 0.1), T/t = 10: the beams touch before the thick beam buckles, so contact sets
+    its direction; the result says so (clean False), as the dynamic protocol's does."""
+    res = bc.find_dstar(bc.Pair(0.01, 0.1, 4), tol=1e-4, workers=2)
+    assert not res.clean and res.regime.startswith("not clean")
+    ref, ref_err = reference(4, 0.01, 0.1)
+    assert abs(res.dstar - ref) <= res.err + ref_err
+
+
+def test_write_input_of_the_quasistatic_protocol_says_it_writes_the_dynamic_one(tmp_path):
+    res = CliRunner().invoke(main, ["run", "--t", "0.026", "--T", "0.072", "--N", "2", "--D", "0.1",
+                                    "--protocol", "quasistatic", "--write-input", str(tmp_path / "in")])
+    assert res.exit_code == 0, res.output
+    assert "cannot express the continuation" in res.output
+    assert "fix             integrate free nve" in (tmp_path / "in" / "in.beadchain").read_text()
