@@ -11,11 +11,12 @@ from pathlib import Path
 def fresh_caches():
     """A new, empty cache directory (BEADCHAIN_CACHE, approach paths) with the in-process
     approach memo cleared; yields its path, removed on exit."""
-    from beadchain.engine import approach
+    from beadchain.engine import approach, continuation
 
     with tempfile.TemporaryDirectory() as cache:
         os.environ["BEADCHAIN_CACHE"] = cache
         approach._memo.clear()
+        continuation.forget_paths()
         yield Path(cache)
 
 

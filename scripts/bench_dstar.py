@@ -12,8 +12,8 @@ as its repeats are done, and one already there is not measured again: an interru
 benchmark resumes.  With --pairs-from, the pairs are the rows of that regimes.csv for each N,
 and its converged reference (where there is one) is shown beside the measured D*.
 
-Goals (the issue "Every D* converged by default"): N = 2 <= 2 s, N = 4 <= 5 s, N = 62 <= 20 s,
-with <= 60 s allowed for now at T/t <= 1.5 and T/t >= 5.
+Goals (the quasi-static default): N = 2 <= 1 s, N = 4 <= 2 s, N = 62 <= 10 s (20 s the floor).
+``--protocol dynamic`` times the dynamic protocol's searches (from its first settings by regime).
 """
 from __future__ import annotations
 
@@ -27,17 +27,14 @@ from _csvrows import append_rows, regime_pairs
 from _fresh import fresh_search
 from _report import pyplot, write_markdown
 
-GOALS = {2: 2.0, 4: 5.0, 62: 20.0}
-RELAXED_GOAL = 60.0  # allowed for now at T/t <= 1.5 and T/t >= 5
+GOALS = {2: 1.0, 4: 2.0, 62: 10.0}
+RELAXED_GOAL = 20.0  # N = 62: the floor
 FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
           "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early", "final_push", "final_rate_factor", "levels"]
 
 
 def goal(N: int, t: float, T: float):
-    g = GOALS.get(N)
-    if g is not None and (T / t <= 1.5 + 1e-9 or T / t >= 5 - 1e-9):
-        return max(g, RELAXED_GOAL)
-    return g
+    return GOALS.get(N)
 
 
 def main():
@@ -49,7 +46,7 @@ def main():
     ap.add_argument("--pairs-from", default=None, help="a regimes.csv: its (t, T) rows for each --N (the regime set)")
     ap.add_argument("--skip", action="append", default=[], help="N,t,T to leave out (repeatable)")
     ap.add_argument("--N", type=int, action="append", default=None)
-    ap.add_argument("--protocol", default="dynamic", choices=("dynamic", "quasistatic"))
+    ap.add_argument("--protocol", default="quasistatic", choices=("dynamic", "quasistatic"))
     ap.add_argument("--repeat", type=int, default=3, help="searches per N (fresh caches each); the median wall time is reported")
     ap.add_argument("--compare-early", action="store_true",
                     help="also run every search with --full-runs (no early decision), alternating with the default, "
@@ -58,6 +55,7 @@ def main():
     Ns = args.N or [2, 4, 62]
 
     import beadchain as bc
+    from beadchain.search.start import first_settings
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -94,7 +92,7 @@ def main():
         last = {}
         for _ in range(args.repeat):
             for mode, early in modes:  # alternating: both see the same machine load
-                res = fresh_search(t, T, N, None if args.protocol == "dynamic" else bc.Protocol(protocol=args.protocol),
+                res = fresh_search(t, T, N, first_settings(t, T, N) if args.protocol == "dynamic" else bc.Protocol(protocol=args.protocol),
                                    args.tol, args.workers,
                                    decide_early=early)  # nothing reused between repeats
                 walls[mode].append(res.wall_s)
@@ -125,8 +123,8 @@ def main():
         rows.extend(new)
     rows.sort(key=lambda r: (r["N"], r["T"] / r["t"], r["t"] + r["T"], r["mode"]))
     lines = [f"tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}, {os.cpu_count()} cores, "
-             f"median of {args.repeat} fresh searches. Goal: N = 2 <= 2 s, N = 4 <= 5 s, N = 62 <= 20 s; "
-             f"<= {RELAXED_GOAL:g} s allowed at T/t <= 1.5 and >= 5. `ref`: the pair's slow converged search "
+             f"median of {args.repeat} fresh searches. Goal: N = 2 <= 1 s, N = 4 <= 2 s, N = 62 <= 10 s "
+             f"({RELAXED_GOAL:g} s the floor). `ref`: the pair's slow converged dynamic search "
              "(regimes.csv), where there is one.", "",
              "| N | t | T | T/t | mode | D* | err (measured) | status | runs | median wall s (min-max) | "
              "full / early | goal s | met | ref D* | D* - ref |",
@@ -146,8 +144,7 @@ def main():
     rows = [r for r in rows if r["mode"] == "early"] if not args.compare_early else rows
     x = range(len(rows))
     ax.bar([i - 0.2 for i in x], [r["wall_s"] for r in rows], width=0.4, label="measured (median)")
-    ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal (60 s allowed at T/t <= 1.5, >= 5)",
-           alpha=0.5)
+    ax.bar([i + 0.2 for i in x], [r["goal_s"] or 0 for r in rows], width=0.4, label="goal", alpha=0.5)
     ax.set_xticks(list(x), [f"N={r['N']}{' ' + r['mode'] if args.compare_early else ''}\n({r['t']:g}, {r['T']:g})"
                             for r in rows], fontsize=6, rotation=90)
     ax.set_yscale("log")

@@ -5,12 +5,10 @@ import beadchain as bc
 from beadchain.engine.runner import LammpsRunner
 
 DYNAMIC = dict(rate_factor=0.16)
-QUASISTATIC = dict(protocol="quasistatic", check_strain=4e-5)
 
 
 @pytest.mark.parametrize("protocol,N,D", [
     (DYNAMIC, 2, 0.10), (DYNAMIC, 2, 0.14), (DYNAMIC, 4, 0.14), (DYNAMIC, 2, 0.6),
-    (QUASISTATIC, 2, 0.10), (QUASISTATIC, 2, 0.14), (QUASISTATIC, 2, 0.6),
 ], ids=lambda v: v.get("protocol", "dynamic") if isinstance(v, dict) else str(v))
 def test_reused_approach_gives_the_same_run(protocol, N, D, tmp_path, monkeypatch):
     monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path))

@@ -103,16 +103,14 @@ def test_hessian_is_symmetric_before_symmetrising():
             q = _touching_state(ff, 0.004, depth=2e-4)
             H = ff.hessian(q, 1e-6 * scene.t)
             # the same differences, not symmetrised
-            groups = ff.colours(q)
             A = np.zeros_like(H)
-            for group in groups:
+            h = 1e-6 * scene.t
+            for nodes, rows, owner in ff.colours(q, h):
                 for comp in (0, 1):
                     dq = np.zeros(ff.n)
-                    dq[[2 * i + comp for i in group]] = 1e-6 * scene.t
-                    dg = -(ff.forces(q + dq) - ff.forces(q - dq)) / (2e-6 * scene.t)
-                    for i in group:
-                        rows = np.array([[2 * k, 2 * k + 1] for k in ff._reach[i]]).ravel()
-                        A[rows, 2 * i + comp] = dg[rows]
+                    dq[2 * nodes + comp] = h
+                    dg = -(ff.forces(q + dq) - ff.forces(q - dq)) / (2 * h)
+                    A[rows, 2 * owner + comp] = dg[rows]
         finally:
             ff.close()
     assert np.max(np.abs(A - A.T)) < 1e-8 * np.max(np.abs(A))

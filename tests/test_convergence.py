@@ -176,9 +176,17 @@ def test_variants_and_refinement_rules():
     assert names["rate"][1].rate_factor == pytest.approx(0.02)
     assert names["imperfection"][1].imperfection == pytest.approx(1e-5)
     assert refine(p, ["imperfection"], 1e-5).rate_factor == pytest.approx(0.02)  # dynamics: slower passage
-    qs = Protocol(protocol="quasistatic", imperfection=1e-4)
-    assert dict((n, v) for n, v, _ in variants(qs, 1e-5))["rate"] == pytest.approx(2.5e-6)
-    assert refine(qs, ["imperfection"], 1e-5).imperfection == pytest.approx(1e-5)
+    qs = Protocol(protocol="quasistatic")
+    checks = dict((n, (v, q)) for n, v, q in variants(qs, 1e-5))
+    assert list(checks) == ["step", "newton", "fd", "kick", "damping x2", "damping /2"]
+    assert checks["step"][0] == pytest.approx(2.5e-6)
+    assert checks["newton"][1].force_tol == pytest.approx(qs.force_tol / 10)
+    assert checks["fd"][1].fd_step == pytest.approx(qs.fd_step / 10)
+    assert checks["kick"][1].kick == pytest.approx(qs.kick / 10)
+    assert checks["damping x2"][1].damping_ratio == pytest.approx(2 * qs.damping_ratio)
+    assert checks["damping /2"][1].damping_ratio == pytest.approx(qs.damping_ratio / 2)
+    assert refine(qs, ["step", "kick"], 1e-5) == qs.replace(check_strain=2.5e-6, kick=qs.kick / 10)
+    assert refine(qs, ["damping x2"], 1e-5) == qs  # the damping is measured, never refined
     assert refine(Protocol(rate=1e-4), ["rate"], 1e-5).rate == pytest.approx(2.5e-5)
     # a rate refinement keeps the shared approach; a smaller push then slows it to the rate after contact
     slow = refine(p, ["rate"], 1e-5)
@@ -292,11 +300,25 @@ def test_an_early_decision_the_full_run_would_not_make_is_caught_and_the_search_
     assert abs(v.final.dstar - 0.074) < 1e-4
 
 
-def test_a_quasistatic_search_of_long_beams_refines_without_a_window():
-    """The slow window is a dynamic setting: a quasi-static search at N >= 16 whose push is
-    refined goes on without one (asking whether a window could act once built a quasi-static
-    protocol with slow_from, which the protocol refuses)."""
-    search, run, _ = harness(seed_slope=0.0)
-    v = converge(search, run, Protocol(protocol="quasistatic", push=3e-3), 0.075, 0.03, check_strain=1e-5, N=62)
-    assert len(v.levels) >= 2 and all(lv.protocol.slow_from is None for lv in v.levels)
-    assert v.final.protocol.push < 3e-3 and v.status == "converged"
+def test_a_quasistatic_search_refines_its_strain_step_and_reports_a_damping_dependence():
+    """Stand-ins for the continuation's checks.  A switch that moves with the event tolerance
+    (check_strain) is refined / 4 until the step check moves it by less than tol / 2, and never
+    gets a slow window; a switch that moves with the snap's damping by more than that is reported
+    as damping-dependent (the damping belongs to the model's dynamics: there is no limit to refine
+    toward), with no error bar."""
+    def by_step(p):
+        return 0.074 + 20.0 * (p.check_strain or 1e-5)
+
+    search, run, _ = harness(switch=by_step)
+    v = converge(search, run, Protocol(protocol="quasistatic"), 0.075, 0.03, check_strain=1e-5, N=62)
+    assert v.status == "converged" and len(v.levels) >= 2
+    assert all(lv.protocol.slow_from is None for lv in v.levels)
+    assert v.final.protocol.check_strain < 1e-5 and v.err < 1e-4
+    assert abs(v.final.dstar - 0.074) <= v.err + 20.0 * v.final.protocol.check_strain
+
+    def by_damping(p):
+        return 0.074 + 1e-3 * (p.damping_ratio - 0.5)
+
+    search, run, _ = harness(switch=by_damping)
+    v = converge(search, run, Protocol(protocol="quasistatic"), 0.075, 0.03, check_strain=1e-5, N=62)
+    assert v.status == "damping-dependent" and v.err == math.inf and "DAMPING" in v.note

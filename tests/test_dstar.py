@@ -135,7 +135,7 @@ def test_unclean_switch_is_reported():
 
 
 def test_real_n2_search(tmp_path):
-    res = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl")
+    res = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl", protocol=bc.Protocol())
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"
     assert res.hi - res.lo <= 2e-3
     assert 0.10 < res.dstar < 0.14  # the issue's outcomes bound it
@@ -145,7 +145,7 @@ def test_real_n2_search(tmp_path):
     assert all(set(c) >= {"setting", "value", "D", "outcome"} for c in res.checks)
     assert res.err >= res.hi - res.lo
     # a repeated search reruns nothing: every run comes from the cache
-    again = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl")
+    again = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl", protocol=bc.Protocol())
     assert again.dstar == res.dstar and again.checks == res.checks
     assert again.wall_s < 0.2 * res.wall_s
 
@@ -177,7 +177,7 @@ def test_near_equal_n4_push_refinement_with_a_slow_approach_converges(tmp_path):
     D (the search ended in an error).  A smaller push now slows the approach to the rate after
     contact; slow searches at push 3e-5 to 3e-8 with the approach at 0.02 or 0.005 all give
     D* = 0.035707 (bracket 1.3e-5, measured), and the default search must end there."""
-    res = find_dstar(Pair(0.0125, 0.0175, 4), tol=1e-4, workers=2, cache=tmp_path / "r.jsonl")
+    res = find_dstar(Pair(0.0125, 0.0175, 4), tol=1e-4, workers=2, cache=tmp_path / "r.jsonl", protocol=bc.Protocol())
     assert res.status == "converged" and res.err < 1e-4
     assert abs(res.dstar - 0.035707) <= res.err + 7e-6
     assert len(res.levels) > 1 and any(lv["protocol"]["push"] < 3e-4 for lv in res.levels)
@@ -217,7 +217,8 @@ def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path
         monkeypatch.setenv("BEADCHAIN_CACHE", str(tmp_path / name))
         monkeypatch.setattr(dstar.Evaluator, "_run_batch", spy if name == "shared" else each)
         approach._memo.clear()
-        results[name] = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, workers=2, cache=tmp_path / name / "runs.jsonl")
+        results[name] = find_dstar(Pair(0.026, 0.072, 2), tol=1e-3, workers=2, cache=tmp_path / name / "runs.jsonl",
+                                   protocol=first_settings(0.026, 0.072, 2))
     a, b = results["shared"], results["each"]
     assert (a.lo, a.hi, a.status) == (b.lo, b.hi, b.status) and a.status == "converged"
     ev = evaluators[0]
@@ -241,7 +242,7 @@ def test_a_search_rescales_the_imperfection_checks_path_instead_of_running_it(tm
     real = approach.compute_approach
     monkeypatch.setattr(approach, "compute_approach",
                         lambda sc, reach=None: ran.append(sc.protocol) or real(sc, reach))
-    res = find_dstar(Pair(0.026, 0.072, 4), tol=1e-3, cache=tmp_path / "runs.jsonl")
+    res = find_dstar(Pair(0.026, 0.072, 4), tol=1e-3, cache=tmp_path / "runs.jsonl", protocol=bc.Protocol())
     assert res.status == "converged"
     imperfection_checks = [c for c in res.checks if c["setting"] == "imperfection"]
     assert imperfection_checks and all(c["value"] == pytest.approx(1e-5) for c in imperfection_checks)

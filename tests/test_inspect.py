@@ -96,15 +96,25 @@ def test_inspect_cli_writes_figures(thin_run, tmp_path):
 
 
 def test_quasistatic_dump_inspected_gives_the_runs_outcome(tmp_path):
-    """One frame per accepted strain step, its strains in the sidecar: the trajectory read back
-    gives the run's outcome, contact and snap strains."""
+    """One frame per accepted strain step (and per sample of a snap's dynamics), its strains in the
+    sidecar: the trajectory read back gives the run's outcome and snap strain.  Its contact frame is
+    the run's first state in contact or the next: the continuation locates contact to 1e-4 of the
+    thin beam's eps_b, where the overlap (1e-9 of L here) is below the float32 resolution of
+    MDAnalysis's coordinates, which the next state's is not."""
     path = tmp_path / "qs.lammpstrj"
     res = bc.run(bc.Scene(0.026, 0.072, 2, 0.10, protocol=bc.Protocol(protocol="quasistatic")), dump={"path": str(path)})
     traj = Trajectory(path)
     d = traj.derive()
     assert d["outcome"] == res.outcome == "thick"
-    assert d["eps_contact"] == pytest.approx(res.eps_contact, rel=1e-12)
-    assert d["eps_snap"] == pytest.approx(res.eps_snap, rel=1e-9)
+    first = int(np.nonzero(res.series[:, 3] > 0)[0][0])
+    assert res.eps_contact <= res.series[first, 0] <= res.eps_contact + 20 * res.numerics["check_strain"]
+    assert d["frame_contact"] in (first, first + 1)
+    # eps_s is interpolated between the two frames around the crossing; MDAnalysis's float32
+    # coordinates (6e-8 relative) move it by far less than a thousandth of that interval
+    eps = np.asarray(traj.eps)
+    i = int(np.searchsorted(eps, res.eps_snap)) - 1
+    span = eps[min(i + 1, len(eps) - 1)] - eps[max(i, 0)]
+    assert span > 0 and abs(d["eps_snap"] - res.eps_snap) <= 1e-3 * span
     assert len(traj.eps) == len(res.series) and np.all(np.diff(traj.eps) >= 0)
 
 

@@ -84,8 +84,9 @@ def test_quasistatic_agrees_with_dynamic(example_pair, N, D):
         assert qs.eps_snap == pytest.approx(dyn.eps_snap, rel=0.02)
     else:
         # contact before the thick beam buckles: contact pushes it over (MODEL.md: rate-sensitive);
-        # quasi-statically at once, dynamically a little later
-        assert qs.eps_contact <= qs.eps_snap <= dyn.eps_snap
+        # quasi-statically at once (within a few event tolerances of contact), dynamically close by
+        assert qs.eps_contact <= qs.eps_snap <= qs.eps_contact + 20 * qs.numerics["check_strain"]
+        assert dyn.eps_snap == pytest.approx(qs.eps_snap, rel=0.02)
 
 
 @pytest.mark.parametrize("N,D,side", [(2, 0.0723, "thick"), (2, 0.0725, "thin"), (4, 0.0755, "thick"), (4, 0.0758, "thin")])

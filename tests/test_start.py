@@ -54,7 +54,7 @@ def test_the_cli_starts_from_the_first_settings_unless_a_rate_is_given(monkeypat
         raise bc.BeadchainError("stop here")
 
     monkeypatch.setattr(dstar, "find_dstar", fake)
-    base = ["dstar", "--t", "0.03", "--T", "0.12", "--N", "2", "--no-cache"]
+    base = ["dstar", "--t", "0.03", "--T", "0.12", "--N", "2", "--no-cache", "--protocol", "dynamic"]
     for extra in ([], ["--rate-factor", str(DEFAULT)]):
         r = CliRunner().invoke(main, base + extra)
         assert r.exit_code != 0 and "stop here" in r.output
@@ -78,7 +78,8 @@ def test_a_real_n2_search_from_the_faster_rate_gives_the_default_rates_bracket(t
     check runs both ends at 0.04 and holds, so it ends at 0.16; the search from 0.08 brackets
     the same D* (measured: the same bracket, 0.181086 +- 4e-5, at both)."""
     pair = bc.Pair(0.03, 0.12, 2)
-    fast = bc.find_dstar(pair, tol=1e-4, workers=2, cache=tmp_path / "fast.jsonl")
+    fast = bc.find_dstar(pair, tol=1e-4, workers=2, cache=tmp_path / "fast.jsonl",
+                         protocol=first_settings(pair.t, pair.T, pair.N))
     slow = bc.find_dstar(pair, tol=1e-4, protocol=bc.Protocol(), workers=2, cache=tmp_path / "slow.jsonl")
     assert fast.status == slow.status == "converged"
     assert fast.levels[0]["protocol"]["rate_factor"] == FAST2
@@ -97,7 +98,8 @@ def test_a_real_n62_search_from_the_faster_rate_lies_at_the_converged_reference(
     0.08, imperfection / 10, the thin end in full) holds at its bracket, and D* lies within its
     err and 1e-4 of the slow converged reference 0.161236 +- 1.8e-5 (push 3e-5, rate_factor 0.02,
     tol 5e-5; data/results/regimes.csv).  Measured: 0.161260 +- 3.6e-5, 15 runs, about 25 s."""
-    res = bc.find_dstar(bc.Pair(0.015, 0.09, 62), tol=1e-4, workers=2, cache=tmp_path / "runs.jsonl")
+    res = bc.find_dstar(bc.Pair(0.015, 0.09, 62), tol=1e-4, workers=2, cache=tmp_path / "runs.jsonl",
+                        protocol=first_settings(0.015, 0.09, 62))
     assert res.status == "converged" and res.levels[0]["protocol"]["rate_factor"] == 0.32
     assert abs(res.dstar - 0.161236) <= min(res.err, 1e-4)
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"

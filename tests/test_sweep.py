@@ -207,7 +207,8 @@ def test_export_csv_and_sweep_json(tmp_path):
     conn = connect(db)
     write_row(conn, dict(fake_row(3, 0.02, 0.04), task_key=key, dstar=0.0726, err=5e-5))
     conn.close()
-    args = ["sweep", "--N", "2", "--grid", "t=0.02:0.02:1,T=0.04:0.04:1", "--db", str(db), "--no-progress"]
+    args = ["sweep", "--N", "2", "--grid", "t=0.02:0.02:1,T=0.04:0.04:1", "--db", str(db), "--no-progress",
+            "--protocol", "dynamic"]
     r = CliRunner().invoke(main, args + ["--json"])
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)

@@ -65,10 +65,14 @@ STEP_OFF = 10
 # largest node displacement from the kicked state): further is a snap, left to the dynamics
 NEARBY = 0.2
 SADDLE_FREE_ITERATIONS = 40
+START_RADIUS = 0.2  # units of t: the contact state where a beam buckles into the other, from the overlapping one
 # the snap's dynamics hands back to the continuation once the kinetic energy is below this
 # fraction of the thin beam's compression energy and a stable equilibrium lies nearby
 SETTLED = 1e-6
-SNAP_PERIODS = 400  # the snap's dynamics may last this many periods of the thin beam's slowest mode
+CREEP = 2.0  # units of T: how far a creeping snap is followed by the saddle-free iteration
+SADDLE_REST = 100.0  # a snap at rest on a saddle: forces below this x the Newton tolerance
+MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
+SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 
 
@@ -118,6 +122,10 @@ class Stiffness:
         return scipy.linalg.lu_solve(self.lu, f, check_finite=False)
 
 
+def lowest(H: np.ndarray) -> float:
+    return float(scipy.linalg.eigvalsh(H, subset_by_index=[0, 0], check_finite=False)[0])
+
+
 def softest(H: np.ndarray):
     """The smallest eigenvalue of H and its eigenvector, signed so that its largest entry is positive."""
     w, v = scipy.linalg.eigh(H, subset_by_index=[0, 0], check_finite=False)
@@ -146,6 +154,7 @@ class Solver:
         self.ff.set_strain(eps)
         q = q0.copy()
         K = K0
+        last = math.inf
         for it in range(NEWTON_ITERATIONS):
             try:
                 f = self.ff.forces(q)
@@ -153,7 +162,11 @@ class Solver:
                 return None
             if not np.all(np.isfinite(f)):
                 return None
-            if np.max(np.abs(f)) < self.s.ftol:
+            res = np.max(np.abs(f))
+            if K is not K0 and res > last:  # a Newton step with a fresh Hessian made it worse: no root near
+                return None
+            last = res
+            if res < self.s.ftol:
                 try:
                     return q, self.stiffness(q)
                 except OutsideBox:
@@ -172,10 +185,15 @@ class Solver:
                 return None
         return None
 
-    def saddle_free(self, q0: np.ndarray, eps: float, radius: float):
+    def saddle_free(self, q0: np.ndarray, eps: float, radius: float, away: Optional[np.ndarray] = None):
         """A stable equilibrium near q0 at strain eps by saddle-free Newton steps (|eigenvalues| in
         place of the eigenvalues, so negative curvature is descended), each at most radius / 4,
-        never further than ``radius`` from q0: (q, H) or None."""
+        never further than ``radius`` from q0: (q, Stiffness) or None.
+
+        Near a saddle the forces along its unstable mode can be below the force tolerance (a
+        small step-off on a barely unstable state).  With ``away`` (the step-off), the iteration
+        then doubles its excursion along the most negative eigenvector, on the side of ``away``,
+        until it reaches a stable state: it never stops on a saddle."""
         self.ff.set_strain(eps)
         q = q0.copy()
         for _ in range(SADDLE_FREE_ITERATIONS):
@@ -185,12 +203,22 @@ class Solver:
             except OutsideBox:
                 return None
             self.hessians += 1
-            if np.max(np.abs(f)) < self.s.ftol:
-                K = Stiffness(H)
-                return (q, K) if K.stable else None
-            w, V = scipy.linalg.eigh(H, check_finite=False)
-            aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
-            dq = V @ ((V.T @ f) / aw)
+            K = Stiffness(H)
+            at_rest = np.max(np.abs(f)) < self.s.ftol
+            if at_rest and K.stable:
+                return q, K
+            if K.stable:  # positive definite: the saddle-free step is the Newton step
+                dq = K.solve(f)
+            else:
+                w, V = scipy.linalg.eigh(H, check_finite=False)
+                aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
+                dq = V @ ((V.T @ f) / aw)
+                if at_rest:
+                    if away is None:
+                        return None
+                    v = V[:, 0]
+                    side = 1.0 if float(v @ away) >= 0 else -1.0
+                    dq = dq + side * v * (abs(float(v @ (q - q0))) + np.linalg.norm(away))
             big = np.max(np.abs(dq))
             if big > 0.25 * radius:
                 dq *= 0.25 * radius / big
@@ -207,11 +235,19 @@ class Branch:
     eps: List[float] = field(default_factory=list)
     q: List[np.ndarray] = field(default_factory=list)
     K: Optional[Stiffness] = None
+    lam: Optional[float] = None  # the last state's smallest eigenvalue, once asked for
+    crossing: Optional[float] = None  # where the smallest eigenvalue is expected to cross zero ahead
 
     def add(self, eps, q, K):
         self.eps.append(float(eps))
         self.q.append(q)
         self.K = K
+        self.lam = None
+
+    def smallest(self) -> float:
+        if self.lam is None:
+            self.lam = lowest(self.K.H)
+        return self.lam
 
     def predict(self, eps: float) -> np.ndarray:
         """Secant predictor from the last two states (the last state alone at a start)."""
@@ -229,16 +265,30 @@ def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: 
                accept: Callable[[np.ndarray], bool] = lambda q: True):
     """One accepted step of at most h along ``branch``: (new h) on success, or None where the step was
     halved below eps_tol without a stable equilibrium ahead (an event at branch.eps[-1])."""
-    s = solver.s
+    eps_a = branch.eps[-1]
+    if branch.crossing is not None and branch.crossing > eps_a:  # do not step past a known crossing
+        h = min(h, max(eps_tol, branch.crossing - eps_a - 0.25 * eps_tol))
     while h >= eps_tol:
-        eps = branch.eps[-1] + h
+        eps = eps_a + h
         pred = branch.predict(eps)
         move = np.max(np.abs(pred - branch.q[-1]))
         limit = JUMP * move + JUMP_FLOOR * solver.ff.scene.t
         found = solver.equilibrium(pred, eps, branch.K, limit=limit)
         if found is not None and found[1].stable and accept(found[0]):
             branch.add(eps, *found)
+            if branch.crossing is not None and branch.crossing <= eps:
+                branch.crossing = None
             return min(max_h, 2.0 * h)
+        if found is not None and not found[1].stable:
+            # an unstable equilibrium ahead: the smallest eigenvalue crossed zero in between; its
+            # linear interpolation says where, and the next trial aims just short of it
+            lam_a, lam_b = branch.smallest(), lowest(found[1].H)
+            if lam_a > 0 > lam_b:
+                cross = eps_a + h * lam_a / (lam_a - lam_b)
+                branch.crossing = cross
+                aim = cross - eps_a - 0.25 * eps_tol
+                h = min(0.9 * h, aim)
+                continue
         h *= 0.5
     return None
 
@@ -330,6 +380,7 @@ class ApproachPath:
             self._keep(eps, self.ff.q_straight(eps))
         self._buckle(self.ff.q_straight(self.eb["thin"]), "thin", +1.0)
         self._keep(self.branch.eps[-1], self.branch.q[-1])
+        self.buckled = {len(self.eps) - 1: "thin"}  # path index -> the beam that has just buckled there
         self.h = FIRST_STEP * self.s.eps_tol
         self.thick_buckled = False
 
@@ -352,19 +403,15 @@ class ApproachPath:
         max_h = MAX_STEP_APPROACH * self.s.eps_tol
         while not self.done and self.dc[-1] < D:
             eps0 = self.branch.eps[-1]
-            if not self.thick_buckled and eps0 + self.h >= self.eb["thick"]:
-                if eps0 < self.eb["thick"]:  # the last state with the thick beam straight: at its eps_b
-                    self.ff.set_strain(self.eb["thick"])
-                    q = self.branch.predict(self.eb["thick"])
-                    found = self.solver.equilibrium(q, self.eb["thick"], self.branch.K)
-                    if found is None:
-                        raise SimulationError("the approach path failed at the thick beam's buckling strain")
-                    self._keep(self.eb["thick"], found[0])
-                    q = found[0]
-                else:
-                    q = self.branch.q[-1]
+            # the straight thick beam is followed up to FIRST_STEP event tolerances below its eps_b
+            stop = self.eb["thick"] - FIRST_STEP * self.s.eps_tol
+            if not self.thick_buckled and eps0 + self.h >= stop:
+                # the thick beam leaves its straight state at its eps_b: from the thin beam's state
+                # predicted there (the straight thick beam is singular at eps_b, no Newton solve)
+                q = self.branch.predict(self.eb["thick"]) if eps0 < self.eb["thick"] else self.branch.q[-1]
                 self._buckle(q, "thick", -1.0)
                 self._keep(self.branch.eps[-1], self.branch.q[-1])
+                self.buckled[len(self.eps) - 1] = "thick"
                 self.thick_buckled = True
                 self.h = FIRST_STEP * self.s.eps_tol
                 continue
@@ -373,7 +420,7 @@ class ApproachPath:
                 self.done = True
                 break
             if not self.thick_buckled:
-                h = min(h, self.eb["thick"] - eps0) if self.eb["thick"] > eps0 else h
+                h = min(h, stop - eps0)
             new = step_along(self.solver, self.branch, h, max_h, self.s.eps_tol)
             if new is None:
                 raise SimulationError(f"the approach path of {self.scene} lost stability at eps = {eps0:.6g}, "
@@ -396,6 +443,12 @@ class ApproachPath:
 
 _PATHS: dict = {}  # per process: the approach paths of the pairs run here, the newest last
 KEEP_PATHS = 8
+
+
+def forget_paths():
+    """Drop the approach paths kept in this process (for timed searches from nothing)."""
+    while _PATHS:
+        _PATHS.popitem()[1].ff.close()
 
 
 def approach_path(scene: Scene, num: Numerics, s: Settings) -> ApproachPath:
@@ -429,6 +482,7 @@ class ContinuationRun:
 
         threadpool_limits(1)  # matrices of a few hundred rows: threads cost more than they give
         self.scene, self.num = scene, num
+        self.thresholds = {k: getattr(num, k) for k in ("eb_thin", "eb_thick", "floor_thin", "floor_thick")}
         self.s = Settings.of(scene, num)
         self.path = approach_path(scene, num, self.s)
         self.ff = LammpsForceField(scene, Path(folder), num)
@@ -461,11 +515,14 @@ class ContinuationRun:
     def deflections(self, q: np.ndarray) -> tuple:
         xy = np.reshape(q, (-1, 2))
         n = self.scene.N - 1
-        return float(np.mean(xy[:n, 0]) + 0.5 * self.scene.D), float(np.mean(xy[n:, 0]) - 0.5 * self.scene.D)
+        out = (float(np.mean(xy[:n, 0]) + 0.5 * self.scene.D), float(np.mean(xy[n:, 0]) - 0.5 * self.scene.D))
+        # a straight beam's deflection is zero, not the round-off of -D/2 + D/2 (whose sign would
+        # read as a crossing of zero)
+        return tuple(0.0 if abs(d) < 1e-12 * tau else d for d, tau in zip(out, (self.scene.t, self.scene.T)))
 
     def observe(self, eps: float, q: np.ndarray, contact: bool) -> int:
         dthin, dthick = self.deflections(q)
-        st = int(outcome_state(np.array([eps]), np.array([dthin]), np.array([dthick]), self.num.to_dict())[0])
+        st = int(outcome_state(np.array([eps]), np.array([dthin]), np.array([dthick]), self.thresholds)[0])
         self.rows.append((eps, dthin, dthick, float(contact), float(st)))
         if self.dump_path is not None:
             self.ff.set_strain(eps)
@@ -489,6 +546,19 @@ class ContinuationRun:
         k = self.path.before(D)
         if k is None:
             return "no-contact", None
+        at_buckling = self.path.buckled.get(k + 1)
+        if at_buckling is not None:
+            # beams D apart first overlap as a beam leaves its straight state: it buckles toward
+            # the other beam (the push -> 0 limit) and meets it at once.  The run starts from the
+            # path's first buckled state (just overlapping) instead of crossing the buckling itself
+            if at_buckling == "thin":
+                from ..errors import ContactRegimeError
+
+                raise ContactRegimeError(
+                    f"at D = {D:.6g} the beams touch as the thin beam buckles (eps_b = {self.path.eb['thin']:.3g}): "
+                    f"only {D - 0.5 * (self.scene.t + self.scene.T):.3g} above the overlap distance (t+T)/2, where the "
+                    "model does not define the outcome; use a larger D")
+            k += 1
         eps0 = self.path.eps[k]
         rel = self.path.rel[k]
         self.ff.set_strain(eps0)
@@ -497,13 +567,24 @@ class ContinuationRun:
         full[:per, 0] -= 0.5 * D
         full[per:, 0] += 0.5 * D
         q = full[self.ff.free_ids].ravel()
-        found = self.solver.equilibrium(q, eps0)
-        if found is None or not found[1].stable:
-            raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
         branch = Branch()
-        branch.add(eps0, *found)
-        self.observe(eps0, found[0], False)
         eps_c = None
+        apart = True  # no contact yet, nor within eps_tol ahead
+        if at_buckling is None:
+            # the path's state is an equilibrium here too (the beams do not touch yet: the same forces)
+            K = self.solver.stiffness(q)
+            if not K.stable:
+                raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
+            branch.add(eps0, q, K)
+            self.observe(eps0, q, False)
+        else:
+            found = self.solver.saddle_free(q, eps0, radius=START_RADIUS * self.scene.t)
+            if found is None:
+                raise SimulationError(f"no stable state in contact as the thick beam buckles (eps = {eps0:.6g}, "
+                                      f"D = {D:.6g})")
+            branch.add(eps0, *found)
+            eps_c, apart = self.path.eb["thick"], False  # contact comes with the buckling
+            self.observe(eps0, found[0], self.touching(found[0]))
         h = FIRST_STEP * self.s.eps_tol
         max_h = MAX_STEP * self.s.eps_tol
         while True:
@@ -511,15 +592,13 @@ class ContinuationRun:
             self._budget(eps)
             if eps >= self.s.eps_max:
                 return ("no-contact" if eps_c is None else "unresolved"), eps_c
-            if eps_c is None:
-                # before contact: steps that do not reach the overlap; the overlap is located by bisection
+            if apart:
+                # before contact: steps that do not reach the overlap; the overlap is located by halving
                 new = step_along(self.solver, branch, min(h, self.s.eps_max - eps), max_h, self.s.eps_tol,
                                  accept=lambda qq: not self.touching(qq))
                 if new is None:  # the next step touches at every step length down to eps_tol: contact
-                    eps_c = branch.eps[-1] + 0.5 * self.s.eps_tol
-                    h = FIRST_STEP * self.s.eps_tol
-                    self.observe(branch.eps[-1], branch.q[-1], True)
-                    branch.restart()
+                    apart = False  # the next accepted state, within 2 eps_tol, is the first in contact
+                    h = 2.0 * self.s.eps_tol
                     continue
                 h = new
                 self.observe(branch.eps[-1], branch.q[-1], False)
@@ -527,7 +606,10 @@ class ContinuationRun:
             new = step_along(self.solver, branch, min(h, self.s.eps_max - eps), max_h, self.s.eps_tol)
             if new is not None:
                 h = new
-                st = self.observe(branch.eps[-1], branch.q[-1], True)
+                touching = self.touching(branch.q[-1])
+                if eps_c is None and touching:
+                    eps_c = branch.eps[-1]
+                st = self.observe(branch.eps[-1], branch.q[-1], touching)
                 self.accepted += 1
                 if st in STATE_CODES:
                     return STATE_CODES[st], eps_c
@@ -536,6 +618,8 @@ class ContinuationRun:
                                        wall_s=time.perf_counter() - self.start))
                 continue
             # an event at branch.eps[-1]: step off along the softest mode of the last stable state
+            if eps_c is None:  # right at contact (Newton could not take the first step in contact)
+                eps_c = branch.eps[-1]  # contact within eps_tol ahead
             outcome = self.event(branch)
             if outcome is not None:
                 return outcome, eps_c
@@ -549,13 +633,14 @@ class ContinuationRun:
         symmetric = float(np.dot(mirrored, v)) > 0
         eps = branch.eps[-1] + STEP_OFF * self.s.eps_tol
         pred = branch.predict(eps)
-        kicked = pred + self.s.kick * v / np.max(np.abs(v))
-        found = self.solver.saddle_free(kicked, eps, radius=NEARBY * self.scene.t)
+        away = self.s.kick * v / np.max(np.abs(v))
+        kicked = pred + away
+        found = self.solver.saddle_free(kicked, eps, radius=NEARBY * self.scene.t, away=away)
         if found is not None:
             self.events.append(Event(branch.eps[-1], "continued", lam, symmetric))
             branch.add(eps, *found)
             branch.restart()
-            st = self.observe(eps, found[0], True)
+            st = self.observe(eps, found[0], self.touching(found[0]))
             return STATE_CODES.get(st)
         self.events.append(Event(branch.eps[-1], "snap", lam, symmetric))
         found = self.snap(kicked, eps)
@@ -563,7 +648,7 @@ class ContinuationRun:
             return STATE_CODES[int(self.rows[-1][4])]
         branch.add(eps, *found)
         branch.restart()
-        st = self.observe(eps, found[0], True)
+        st = self.observe(eps, found[0], self.touching(found[0]))
         return STATE_CODES.get(st)
 
     def snap(self, q: np.ndarray, eps: float) -> Optional[np.ndarray]:
@@ -588,6 +673,8 @@ class ContinuationRun:
         first = True
         done = 0
         settled = SETTLED * scale
+        attempts = 0
+        boost = 1.0
         try:
             while done < limit:
                 lmp.command(f"run {chunk} pre {'yes' if first else 'no'} post no")
@@ -606,12 +693,39 @@ class ContinuationRun:
                     # nearly at rest: a stable equilibrium close by ends the snap (Newton with the
                     # Hessian instead of waiting for the slowest modes to creep in)
                     lmp.commands_list(["unfix snap_nve", "run 0 post no"])
-                    found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
+                    # first a stable state close by; once the motion has died down further it is a
+                    # creep along a soft mode (overdamped: descent is where it goes), and the
+                    # saddle-free iteration may follow it as far as the beams' thickness
+                    radius = NEARBY * self.scene.t if attempts == 0 else CREEP * self.scene.T
+                    attempts += 1
+                    found = self.solver.saddle_free(qq, eps, radius=radius)
+                    resting = None
+                    if found is None:
+                        # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
+                        # step-off) can come to rest on a state unstable to an antisymmetric mode,
+                        # which the dynamics alone never leaves: step off along that mode too
+                        K = self.solver.stiffness(qq)
+                        if not K.stable and np.max(np.abs(ff.forces(qq))) < SADDLE_REST * self.s.ftol:
+                            lam, v = softest(K.H)
+                            mirrored = self.mirror[1] * v[self.mirror[0].astype(int)]
+                            self.events.append(Event(eps, "snap", lam, float(np.dot(mirrored, v)) > 0))
+                            # each time the beams are found resting there again (an unstable mode
+                            # so soft that its growth from the step-off takes longer than the
+                            # dynamics waits), the step-off along it is ten times larger: the state
+                            # moves along the same unstable manifold, skipping the slow linear start
+                            resting = qq + boost * self.s.kick * v / np.max(np.abs(v))
+                            boost = min(10.0 * boost, MAX_BOOST)
                     lmp.commands_list(["fix snap_nve free nve"])
                     first = True
                     if found is not None:
                         return found
-                    settled *= 0.01  # not yet: try again once the motion has died down further
+                    if resting is not None:
+                        qq = resting
+                        attempts, settled = 0, SETTLED * scale
+                        v = lmp.numpy.extract_atom("v")
+                        v[:, :] = 0.0
+                    else:
+                        settled *= 0.01  # not yet: try again once the motion has died down further
                     ff._place(qq)
                 self._budget(eps)
             raise SimulationError(f"the snap at eps = {eps:.6g} did not settle in {SNAP_PERIODS} periods of the "

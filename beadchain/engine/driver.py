@@ -1,12 +1,11 @@
 """The interface between the run loop and a protocol.
 
 A :class:`Driver` holds one LAMMPS instance loaded with a scene's input and moves it
-through strain the way its protocol does: damped dynamics in chunks of MD steps
-(:class:`beadchain.engine.dynamic.DynamicDriver`) or strain steps each followed by an
-energy minimisation (:class:`beadchain.engine.quasistatic.QuasiStaticDriver`).  The run
-loop (:mod:`beadchain.engine.runner`) and the approach path
-(:mod:`beadchain.engine.approach`) talk to a driver through this interface only, so every
-run feature (dumps, work folders, progress, budgets, approach reuse) is the same for both.
+through strain the way the dynamic protocol does: damped dynamics in chunks of MD steps
+(:class:`beadchain.engine.dynamic.DynamicDriver`).  The run loop (:mod:`beadchain.engine.runner`)
+and the approach path (:mod:`beadchain.engine.approach`) talk to a driver through this interface
+only.  The quasi-static protocol is a continuation (:mod:`beadchain.engine.continuation`), which
+the runner calls directly; dumps, series and results are the same for both.
 """
 from __future__ import annotations
 

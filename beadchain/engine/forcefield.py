@@ -60,6 +60,7 @@ class LammpsForceField:
         b = box(self.scene)
         self.box = (b["xlo"], b["xhi"], b["ylo"], b["yhi"])
         self.calls = 0
+        self._colour_cache: dict = {}
         self.eps = None
         self.set_strain(0.0)
 
@@ -92,9 +93,9 @@ class LammpsForceField:
     def _place(self, q: np.ndarray):
         xy = np.reshape(q, (-1, 2))
         # never hand LAMMPS a bead outside its box (or a NaN): its neighbour binning does not check
-        if not (np.all(np.isfinite(xy)) and np.all(xy[:, 0] > self.box[0]) and np.all(xy[:, 0] < self.box[1])
-                and np.all(xy[:, 1] > self.box[2]) and np.all(xy[:, 1] < self.box[3])):
-            raise OutsideBox("a bead left the box")
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        if not (lo[0] > self.box[0] and hi[0] < self.box[1] and lo[1] > self.box[2] and hi[1] < self.box[3]):
+            raise OutsideBox("a bead left the box")  # (a NaN fails every comparison)
         x = self.lmp.numpy.extract_atom("x")
         x[self.free_local, 0] = xy[:, 0]
         x[self.free_local, 1] = xy[:, 1]
@@ -121,9 +122,22 @@ class LammpsForceField:
         a, b = np.nonzero(d < 0.5 * (self.scene.t + self.scene.T) + margin)
         return np.column_stack([a, n + b])
 
-    def colours(self, q: np.ndarray) -> list:
+    def colours(self, q: np.ndarray, h: float = 0.0) -> list:
         """Groups of free nodes whose forces' responses do not overlap (a distance-2 colouring of
-        the coupling graph: bending within two places along a chain, contact between the beams)."""
+        the coupling graph: bending within two places along a chain, contact between the beams),
+        each with the rows of the Hessian its displacements reach.  Kept per set of contacts."""
+        # pairs that touch, or could within a finite-difference step (both beads displaced by h)
+        pairs = self.contact_pairs(q, margin=4.0 * h)
+        key = pairs.tobytes()
+        cached = self._colour_cache.get(key)
+        if cached is None:
+            cached = self._colour(pairs)
+            if len(self._colour_cache) > 64:
+                self._colour_cache.clear()
+            self._colour_cache[key] = cached
+        return cached
+
+    def _colour(self, pairs: np.ndarray) -> list:
         n = len(self.free_j)
         nodes = 2 * n
         nb = [set() for _ in range(nodes)]
@@ -133,44 +147,38 @@ class LammpsForceField:
                     if k < n:
                         nb[c + i].add(c + k)
                         nb[c + k].add(c + i)
-        # pairs that touch, or could within a finite-difference step: a generous margin
-        for a, b in self.contact_pairs(q, margin=0.25 * self.scene.t):
+        for a, b in pairs:
             nb[a].add(b)
             nb[b].add(a)
         reach = [nb[i] | {i} for i in range(nodes)]
-        colour = -np.ones(nodes, dtype=int)
         groups: list = []
         used: list = []  # per colour: the nodes whose forces it already touches
         for i in range(nodes):
             for c, touched in enumerate(used):
                 if not (reach[i] & touched):
-                    colour[i] = c
                     groups[c].append(i)
                     touched |= reach[i]
                     break
             else:
-                colour[i] = len(groups)
                 groups.append([i])
                 used.append(set(reach[i]))
-        self._reach = reach
-        return groups
+        out = []
+        for group in groups:
+            rows = [np.array(sorted(2 * k + d for k in reach[i] for d in (0, 1))) for i in group]
+            out.append((np.array(group), np.concatenate(rows), np.concatenate([np.full(len(r), i) for r, i in zip(rows, group)])))
+        return out
 
     def hessian(self, q: np.ndarray, h: float) -> np.ndarray:
         """The Hessian of the energy in the free coordinates at q: central differences of the
         forces with step ``h`` over the colour groups, symmetrised."""
-        groups = self.colours(q)
         H = np.zeros((self.n, self.n))
-        for group in groups:
+        for nodes, rows, owner in self.colours(q, h):
             for comp in (0, 1):
                 dq = np.zeros(self.n)
-                cols = [2 * i + comp for i in group]
-                dq[cols] = h
+                dq[2 * nodes + comp] = h
                 fp = self.forces(q + dq)
                 fm = self.forces(q - dq)
-                dg = -(fp - fm) / (2.0 * h)  # d(gradient)
-                for i in group:
-                    rows = np.array([[2 * k, 2 * k + 1] for k in self._reach[i]]).ravel()
-                    H[rows, 2 * i + comp] = dg[rows]
+                H[rows, 2 * owner + comp] = -(fp[rows] - fm[rows]) / (2.0 * h)  # d(gradient)
         return 0.5 * (H + H.T)
 
     def close(self):

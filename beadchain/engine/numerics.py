@@ -72,6 +72,14 @@ MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
 COST_PER_STEP = (0.8e-6, 0.075e-6)
+QS_CHECK_STRAIN_MAX = 2.5e-4  # quasi-static: check_strain at most this x xi_N (t + T)^2 (largest step 0.1 x that)
+
+
+def qs_strain_scale(t: float, T: float, N: int) -> float:
+    """The strain scale of a pair's collective path, xi_N (t + T)^2: the Bellini truss's pitchfork
+    strain (MODEL.md), of the order of the snapping strains; the quasi-static protocol's strain
+    tolerance and steps are fractions of it."""
+    return theory.xi(N) * (t + T) ** 2
 
 
 def rate_unit(t: float, N: int) -> float:
@@ -141,10 +149,17 @@ def resolve(scene: Scene) -> Numerics:
             limit = "damping"
 
     eps_max = p.eps_max if p.eps_max is not None else default_eps_max(scene)
+    qs_scale = qs_strain_scale(t, T, N)
     if p.check_strain is not None:
         check_strain = p.check_strain
+        if p.protocol == "quasistatic" and not check_strain <= QS_CHECK_STRAIN_MAX * qs_scale:
+            # the largest strain step is continuation.MAX_STEP x this: it must stay well inside the
+            # branches' curvature, or a step jumps between branches
+            raise ParameterError("check_strain", check_strain, f"quasi-static: must be at most {QS_CHECK_STRAIN_MAX:g} x "
+                                 f"xi_N (t + T)^2 = {QS_CHECK_STRAIN_MAX * qs_scale:.3g} (the strain to which "
+                                 "events are located; the largest step is 400 x it)")
     else:
-        check_strain = eb_thin * (QS_CHECK_STRAIN if p.protocol == "quasistatic" else 1.0 / 200.0)
+        check_strain = QS_CHECK_STRAIN * qs_scale if p.protocol == "quasistatic" else eb_thin / 200.0
     # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
     def checks(r, floor=MIN_CHECK_STEPS):
         every = max(1, int(round(check_strain / (r * dt))))

@@ -29,7 +29,7 @@ DEFAULT_IMPERFECTION = 1e-4
 DEFAULT_COAST_RATE_FACTOR = 0.64
 DEFAULT_FD_STEP = 1e-6  # quasi-static: the Hessian's finite-difference step, in units of t
 DEFAULT_KICK = 1e-4  # quasi-static: the step-off at a loss of stability, in units of t
-QS_CHECK_STRAIN = 1e-4  # quasi-static: events located to this fraction of the thin beam's eps_b
+QS_CHECK_STRAIN = 2.5e-5  # quasi-static: events located to this fraction of xi_N (t + T)^2 (numerics.qs_strain_scale)
 
 
 def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
@@ -92,8 +92,10 @@ class Protocol:
     max_steps  step budget of the run (default: what eps_max needs, plus 10%).
     wall_limit wall-time budget of the run, in seconds.
     protocol  'dynamic' (damped molecular dynamics) or 'quasistatic' (continuation of stable
-              equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 1e-4 x the
-              thin beam's eps_b, is the strain to which contact and losses of stability are located).
+              equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 2.5e-5 x
+              the pair's strain scale xi_N (t + T)^2 (the Bellini truss's pitchfork strain), is the
+              strain to which contact and losses of stability are located; the largest strain step
+              is 400 x it).
     force_tol quasi-static only: Newton's method stops when every force component on a free
               node is below force_tol times the force per node that bends the thin beam by t.
     imperfection  an antisymmetric (odd in y) lateral force on every free node, present for the
