@@ -1,9 +1,10 @@
 """Where beadchain's shipped files and its cache live.
 
-Installed, the templates and data are the package data ``beadchain.lammps_templates`` and
-``beadchain.data`` (mapped from the repository's top-level ``lammps_templates/`` and
-``data/``); in a source checkout that is not installed, or shadows the installed package,
-they are read from those folders directly.
+The runtime data (this model's measured lambda, the paper's reference values) are the package's
+own folder ``beadchain/data/``.  Installed, the templates are the package data
+``beadchain.lammps_templates`` (mapped from the repository's top-level ``lammps_templates/``); in a
+source checkout that is not installed, or shadows the installed package, they are read from that
+folder directly.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 
 _REPO = Path(__file__).resolve().parent.parent
+DATA_DIR = Path(__file__).resolve().parent / "data"  # the runtime data, inside the package
 
 
 def package_dir(package: str, folder: str, marker: str) -> Path:
@@ -33,8 +35,8 @@ def package_dir(package: str, folder: str, marker: str) -> Path:
 
 
 def data_json(name: str, default=None):
-    """A JSON file of beadchain.data; ``default`` when it is missing (None: raise)."""
-    path = package_dir("beadchain.data", "data", name) / name
+    """A JSON file of beadchain/data/; ``default`` when it is missing (None: raise)."""
+    path = DATA_DIR / name
     if not path.is_file():
         if default is None:
             raise FileNotFoundError(f"{name} not found in beadchain's data")

@@ -218,7 +218,7 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @scene_options(with_D=False)
 @click.option("--tol", type=float, default=1e-4, show_default=True, help="Bisection tolerance on D (final bracket width), in units of L; also the largest shift of D* a check may show before the settings are refined.")
 @click.option("--workers", type=int, default=1, show_default=True, help="Distances run at once per round, one process and LAMMPS instance each (multi-section); at most the machine's cores.")
-@click.option("--guess", type=float, default=None, help="First D to try, in ((t+T)/2, 1) (it changes the number of runs, not the result). [default: this model's measured lambda x (t+T), data/lambda_measured.json: by T/t for N = 2, 4, 62 inside the table, else lambda_N; else (t+T)(1/2 + sqrt(xi_N/2))]")
+@click.option("--guess", type=float, default=None, help="First D to try, in ((t+T)/2, 1) (it changes the number of runs, not the result). [default: this model's measured lambda x (t+T), beadchain/data/lambda_measured.json: by T/t for N = 2, 4, 62 inside the table, else lambda_N; else (t+T)(1/2 + sqrt(xi_N/2))]")
 @click.option("--spread", type=float, default=None, help="Relative half-width of the start around --guess, and the first outward step (doubling after), in (0, 0.5). [default: 0.003 on a row of the by-T/t table, up to half the change of lambda between rows, 0.03 from lambda_N]")
 @click.option("--verify/--no-verify", default=True, show_default=True, help="Check both ends of the final bracket with push / 10, rate / 4 and imperfection / 10 (and, where the slower rate starts after contact, that rate from contact), refining the settings where an end flips; the error is measured from these checks. --no-verify gives an unchecked bracket.")
 @click.option("--decide-early/--full-runs", default=True, show_default=True, help="End a run as 'thin' once the thick beam has been pushed back into its own side (the thin beam's snap is then certain), instead of simulating the snap; the checks run the thin end of the bracket in full as well.")
@@ -396,7 +396,7 @@ def fit_cmd(db_path, max_sum, out_dir, include_unclean, as_json):
                    f"{paper['experiment']['lambda']} +- {paper['experiment']['err']}")
     if out_dir:
         rows = [r for r in read_rows(db_path) if r["status"] == "ok"]
-        for k, v in lambda_figures(rows, fits, paper, Path(out_dir), max_sum).items():
+        for v in lambda_figures(rows, fits, paper, Path(out_dir), max_sum).values():
             click.echo(f"figure {v}", err=as_json)
 
 

@@ -9,7 +9,7 @@ hardly with t + T, so the table holds lambda against T/t:
 - data/results/regimes.csv: each pair's converged reference, else its default D*;
 - data/results/paper_sweep.csv: every D* with status ok (this fills N = 62 at T/t 2 to 8).
 
-Pairs at the same T/t are averaged.  Writes the "by_ratio" entry of data/lambda_measured.json
+Pairs at the same T/t are averaged.  Writes the "by_ratio" entry of beadchain/data/lambda_measured.json
 (the rest of that file is kept):
 
     python scripts/lambda_guess_table.py [--regimes data/results/regimes.csv] [--sweep data/results/paper_sweep.csv]
@@ -53,7 +53,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--regimes", type=Path, default=ROOT / "data" / "results" / "regimes.csv")
     ap.add_argument("--sweep", type=Path, default=ROOT / "data" / "results" / "paper_sweep.csv")
-    ap.add_argument("--out", type=Path, default=ROOT / "data" / "lambda_measured.json")
+    ap.add_argument("--out", type=Path, default=ROOT / "beadchain" / "data" / "lambda_measured.json")
     args = ap.parse_args()
     doc = json.loads(args.out.read_text()) if args.out.exists() else {}
     doc["by_ratio"] = table(args.regimes, args.sweep)

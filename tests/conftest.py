@@ -6,7 +6,6 @@ import pytest
 def _no_home_cache(tmp_path_factory):
     """No test reads or writes the user's cache: runs and approach paths go to a session folder
     (a test that wants its own sets BEADCHAIN_CACHE itself)."""
-    import os
 
     mp = pytest.MonkeyPatch()
     mp.setenv("BEADCHAIN_CACHE", str(tmp_path_factory.mktemp("beadchain-cache")))

@@ -106,12 +106,12 @@ def test_a_checkout_in_front_of_the_installed_package_reads_its_own_templates_an
     from pathlib import Path
 
     repo = Path(bc.__file__).resolve().parent.parent
-    for name in ("beadchain", "lammps_templates", "data"):
+    for name in ("beadchain", "lammps_templates"):
         shutil.copytree(repo / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__", "results"))
-    code = ("from beadchain.engine.inputs import _environment; from beadchain._resources import package_dir; "
-            "print(_environment().loader.searchpath[0]); print(package_dir('beadchain.data', 'data', 'lambda_measured.json'))")
+    code = ("from beadchain.engine.inputs import _environment; from beadchain._resources import DATA_DIR; "
+            "print(_environment().loader.searchpath[0]); print(DATA_DIR)")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
                          env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)})
     assert out.returncode == 0, out.stderr[-2000:]
     templates, data = out.stdout.split()
-    assert Path(templates) == tmp_path / "lammps_templates" and Path(data) == tmp_path / "data"
+    assert Path(templates) == tmp_path / "lammps_templates" and Path(data) == tmp_path / "beadchain" / "data"

@@ -59,7 +59,7 @@ def test_narrow_start_steps_out_by_its_spread(dstar):
 
 
 def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
-    """The first guess comes from this model's lambda by T/t (data/lambda_measured.json): at
+    """The first guess comes from this model's lambda by T/t (beadchain/data/lambda_measured.json): at
     every pair of the regime table whose T/t is a row of that N's table it is within its spread
     of the converged reference (also for the pairs at t + T = 0.15, which are not behind the
     table: lambda hardly moves with t + T at fixed T/t); between rows the spread widens with the
@@ -73,9 +73,9 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
 
     from beadchain.search.bisect import SPREAD_MIN, first_guess
 
-    root = Path(__file__).parents[1] / "data"
-    table = json.loads((root / "lambda_measured.json").read_text())["by_ratio"]
-    rows = list(csv.DictReader((root / "results" / "regimes.csv").open()))
+    root = Path(__file__).parents[1]
+    table = json.loads((root / "beadchain" / "data" / "lambda_measured.json").read_text())["by_ratio"]
+    rows = list(csv.DictReader((root / "data" / "results" / "regimes.csv").open()))
     inside = between = 0
     outside = []
     for r in rows:

@@ -316,7 +316,6 @@ def test_fit_with_one_pair_per_N(tmp_path):
 def test_an_approach_file_of_the_wrong_shape_is_run_again_not_rescaled(tmp_path, monkeypatch):
     # a saved path whose arrays do not fit the scene (written by hand under the right name) is
     # neither used nor rescaled into the imperfection check's path: it is run again
-    import numpy as np
 
     from beadchain.engine import approach
 

@@ -76,5 +76,7 @@ def test_scene_is_plain_data():
     s = bc.Scene(**GOOD)
     assert s == bc.Scene.from_dict(s.to_dict())
     assert hash(s) == hash(bc.Scene.from_dict(s.to_dict()))
-    with pytest.raises(Exception):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.t = 0.01

@@ -71,6 +71,7 @@ START_RADIUS = 0.2  # units of t: the contact state where a beam buckles into th
 SETTLED = 1e-6
 CREEP = 2.0  # units of T: how far a creeping snap is followed by the saddle-free iteration
 SADDLE_REST = 100.0  # a snap at rest on a saddle: forces below this x the Newton tolerance
+SEED_MODES = 8  # the softest modes searched for one of the other parity (the step-off's seed)
 MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
@@ -186,7 +187,7 @@ class Solver:
         return None
 
     def saddle_free(self, q0: np.ndarray, eps: float, radius: float, away: Optional[np.ndarray] = None):
-        """A stable equilibrium near q0 at strain eps by saddle-free Newton steps (|eigenvalues| in
+        """A stable equilibrium near q0 at strain eps by saddle-free Newton steps (absolute eigenvalues in
         place of the eigenvalues, so negative curvature is descended), each at most radius / 4,
         never further than ``radius`` from q0: (q, Stiffness) or None.
 
@@ -628,13 +629,16 @@ class ContinuationRun:
     def event(self, branch: Branch) -> Optional[str]:
         """Leave the last stable state at a loss of stability: the outcome if the snap decided
         one, else None with ``branch`` moved on to the stable state reached."""
-        lam, v = softest(branch.K.H)
-        mirrored = self.mirror[1] * v[self.mirror[0].astype(int)]
-        symmetric = float(np.dot(mirrored, v)) > 0
+        lam, v, seed = self.step_off(branch.K.H)
+        symmetric = self.parity(v) > 0
         eps = branch.eps[-1] + STEP_OFF * self.s.eps_tol
         pred = branch.predict(eps)
         away = self.s.kick * v / np.max(np.abs(v))
-        kicked = pred + away
+        # the step-off along the softest mode, and as much along the softest mode of the other
+        # parity under y -> -y: a snap that starts symmetric (or antisymmetric) must not keep that
+        # symmetry exactly, or it rides a state that is unstable to the other parity, delayed by
+        # round-off (MODEL.md); its two signs are mirror images of each other
+        kicked = pred + away + (0.0 if seed is None else self.s.kick * seed / np.max(np.abs(seed)))
         found = self.solver.saddle_free(kicked, eps, radius=NEARBY * self.scene.t, away=away)
         if found is not None:
             self.events.append(Event(branch.eps[-1], "continued", lam, symmetric))
@@ -650,6 +654,20 @@ class ContinuationRun:
         branch.restart()
         st = self.observe(eps, found[0], self.touching(found[0]))
         return STATE_CODES.get(st)
+
+    def parity(self, v: np.ndarray) -> float:
+        """+1 for a mode even under y -> -y (node j <-> N - j, y -> -y), -1 for an odd one."""
+        return float(np.sign(np.dot(self.mirror[1] * v[self.mirror[0].astype(int)], v)))
+
+    def step_off(self, H: np.ndarray):
+        """(smallest eigenvalue, its eigenvector, the softest eigenvector of the other parity or
+        None), each signed so that its largest entry is positive."""
+        k = min(SEED_MODES, H.shape[0]) - 1
+        w, V = scipy.linalg.eigh(H, subset_by_index=[0, k], check_finite=False)
+        V = V * np.where(V[np.argmax(np.abs(V), axis=0), np.arange(V.shape[1])] < 0, -1.0, 1.0)
+        first = self.parity(V[:, 0])
+        other = next((V[:, j] for j in range(1, V.shape[1]) if self.parity(V[:, j]) != first), None)
+        return float(w[0]), V[:, 0], other
 
     def snap(self, q: np.ndarray, eps: float) -> Optional[np.ndarray]:
         """Damped dynamics at fixed strain from q at rest.  Returns None once the outcome is decided

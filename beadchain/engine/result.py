@@ -16,17 +16,28 @@ STATE_CODES = {1: "thick", 2: "thin", 3: "apart"}
 class RunResult:
     """What one run of a scene gave.
 
-    outcome      'thick', 'thin', 'apart', 'no-contact' or 'unresolved'
-    eps_contact  strain at first contact (None without contact); resolution check_strain
-    eps_snap     strain at which the snapping beam's mean deflection crossed zero
-                 (interpolated between samples), None when nothing snapped
-    eps_decided  strain at which the outcome became certain
-    steps        MD steps (or minimisation strain steps) simulated
-    dt           timestep; dt_limit names the mode that set it
-    wall_s       wall time of the run in seconds
-    series       samples every check_strain: columns eps, dthin, dthick, contact, state
-    diagnostics  the driver's report on its numerics; quasi-static: strain steps, force calls,
-                 Hessians, Newton iterations, the snaps' MD steps and every loss of stability
+    Attributes
+    ----------
+    outcome
+        'thick', 'thin', 'apart', 'no-contact' or 'unresolved'
+    eps_contact
+        strain at first contact (None without contact); resolution check_strain
+    eps_snap
+        strain at which the snapping beam's mean deflection crossed zero
+        (interpolated between samples), None when nothing snapped
+    eps_decided
+        strain at which the outcome became certain
+    steps
+        MD steps (or minimisation strain steps) simulated
+    dt
+        timestep; dt_limit names the mode that set it
+    wall_s
+        wall time of the run in seconds
+    series
+        samples every check_strain: columns eps, dthin, dthick, contact, state
+    diagnostics
+        the driver's report on its numerics; quasi-static: strain steps, force calls,
+        Hessians, Newton iterations, the snaps' MD steps and every loss of stability
     """
 
     scene: Scene

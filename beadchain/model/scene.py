@@ -49,72 +49,97 @@ def _finite(name: str, value, positive: bool = True, allow_none: bool = False):
 class Protocol:
     """Numerical settings of one run.  ``None`` means: chosen from the scene.
 
-    rate      strain rate d(eps)/dt, in units of sqrt(E/rho)/L.  Default: the
-              strain advances by ``rate_factor`` times the thin beam's buckling
-              strain per radian of the thin beam's slowest bending oscillation.
-    rate_factor  see ``rate`` (used only when rate is None).
-    approach_rate_factor  the rate before first contact, in rate_factor units (default: the
-              rate after it).  Before contact the beams do not interact and the path is
-              shared by every D; the snap happens after contact, so that is where a slower
-              rate matters: a rate check can keep the approach and slow only what follows.
-    slow_from the strain from which the rate after contact applies (dynamic protocol, with an
-              approach rate that differs from it): between first contact and this strain the
-              clamps keep the approach rate.  Default None: from first contact.  The rate
-              matters where the symmetric state loses stability, near the snap; a D* search
-              sets this below the snapping strains it has measured, and checks it by a run
-              slow from contact (:mod:`beadchain.search.convergence`).
-    coast_rate_factor  the rate (rate_factor units) at which the shared approach path
-              (:mod:`beadchain.engine.approach`, which the runs of a D* search start from)
-              crosses the stretch where neither beam is near a bifurcation: from
-              COAST_FROM x the thin beam's buckling strain to COAST_TO x the thick beam's,
-              less the strain the damping needs to settle the path back onto the approach
-              rate (dynamic protocol only; :func:`beadchain.engine.numerics.coast_window`).
-              The path's states inside that stretch and while it settles are never started
-              from.  None (or a rate no faster than the approach's): the approach rate
-              throughout.  A run from eps = 0 (``beadchain run``) always runs at the approach
-              rate throughout.
-    gamma     viscous damping rate gamma (force -gamma*m*v on free nodes), in
-              units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
-              of the thin beam.
-    damping_ratio  see ``gamma`` (used only when gamma is None).
-    dt_factor timestep as a fraction of the stable limit 2/omega_max of the
-              stiffest mode (stretching, bending, or contact).
-    eps_max   largest imposed strain before the run ends as no-contact or
-              unresolved.  Default: max(0.05, 3*xi_N*(t+T)^2), at most 0.5.
-    push      the lateral force pushing each beam toward the other, uniform over
-              its free nodes, given as the mean deflection it alone gives the
-              unstrained beam, in units of that beam's thickness tau.  Removed at
-              first contact.
-    check_strain  strain between two checks of the outcome (and between two recorded
-              samples); first contact is looked for at every MD step.  Default:
-              eps_b(thin)/200, and in dynamics at least 400 MD steps (a check costs about
-              100 steps of a small chain; numerics.MIN_CHECK_STEPS).
-    max_steps  step budget of the run (default: what eps_max needs, plus 10%).
-    wall_limit wall-time budget of the run, in seconds.
-    protocol  'dynamic' (damped molecular dynamics) or 'quasistatic' (continuation of stable
-              equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 2.5e-5 x
-              the pair's strain scale xi_N (t + T)^2 (the Bellini truss's pitchfork strain), is the
-              strain to which contact and losses of stability are located; the largest strain step
-              is 400 x it).
-    force_tol quasi-static only: Newton's method stops when every force component on a free
-              node is below force_tol times the force per node that bends the thin beam by t.
-    imperfection  an antisymmetric (odd in y) lateral force on every free node, present for the
-              whole run: f_x = imperfection * F_1 * 2 y0 (y0 = -1/2 + j/N, the node's place along the
-              unstrained beam), with F_1 the uniform force per node
-              that alone bends the unstrained beam by its own thickness.  The model is
-              mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
-              imperfection would, so that no run rides a symmetric branch past the point
-              where it loses stability.  0 gives an exactly symmetric run.
-    fd_step   quasi-static only: the finite-difference step of the Hessian (central differences of
-              LAMMPS's forces), in units of t.
-    kick      quasi-static only: where the equilibrium loses stability, the state steps off along
-              the softest eigenvector by this much (its largest node displacement, in units of t);
-              the sign picks one of the two directions (mirror images where the mode is antisymmetric).
-    decide_early  end a run as 'thin' as soon as the thin beam's snap is certain: once, after
-              first contact, the thick beam has been pushed back into its own side past its
-              deflection at contact by its flip threshold (half its free buckled deflection).
-              Such a run gives the outcome and eps_c of the full run but no eps_s (the snap
-              is not simulated).  D* searches use it; their ``early`` check runs the thin end in full.
+    Attributes
+    ----------
+    rate
+        strain rate d(eps)/dt, in units of sqrt(E/rho)/L.  Default: the
+        strain advances by ``rate_factor`` times the thin beam's buckling
+        strain per radian of the thin beam's slowest bending oscillation.
+    rate_factor
+        see ``rate`` (used only when rate is None).
+    approach_rate_factor
+        the rate before first contact, in rate_factor units (default: the
+        rate after it).  Before contact the beams do not interact and the path is
+        shared by every D; the snap happens after contact, so that is where a slower
+        rate matters: a rate check can keep the approach and slow only what follows.
+    slow_from
+        the strain from which the rate after contact applies (dynamic protocol, with an
+        approach rate that differs from it): between first contact and this strain the
+        clamps keep the approach rate.  Default None: from first contact.  The rate
+        matters where the symmetric state loses stability, near the snap; a D* search
+        sets this below the snapping strains it has measured, and checks it by a run
+        slow from contact (:mod:`beadchain.search.convergence`).
+
+    coast_rate_factor
+        the rate (rate_factor units) at which the shared approach path
+        (:mod:`beadchain.engine.approach`, which the runs of a D* search start from)
+        crosses the stretch where neither beam is near a bifurcation: from
+        COAST_FROM x the thin beam's buckling strain to COAST_TO x the thick beam's,
+        less the strain the damping needs to settle the path back onto the approach
+        rate (dynamic protocol only; :func:`beadchain.engine.numerics.coast_window`).
+        The path's states inside that stretch and while it settles are never started
+        from.  None (or a rate no faster than the approach's): the approach rate
+        throughout.  A run from eps = 0 (``beadchain run``) always runs at the approach
+        rate throughout.
+    gamma
+        viscous damping rate gamma (force -gamma*m*v on free nodes), in
+        units of sqrt(E/rho)/L.  Default: ``damping_ratio`` * 2 * omega_1
+        of the thin beam.
+    damping_ratio
+        see ``gamma`` (used only when gamma is None).
+    dt_factor
+        timestep as a fraction of the stable limit 2/omega_max of the
+        stiffest mode (stretching, bending, or contact).
+
+    eps_max
+        largest imposed strain before the run ends as no-contact or
+        unresolved.  Default: max(0.05, 3*xi_N*(t+T)^2), at most 0.5.
+    push
+        the lateral force pushing each beam toward the other, uniform over
+        its free nodes, given as the mean deflection it alone gives the
+        unstrained beam, in units of that beam's thickness tau.  Removed at
+        first contact.
+    check_strain
+        strain between two checks of the outcome (and between two recorded
+        samples); first contact is looked for at every MD step.  Default:
+        eps_b(thin)/200, and in dynamics at least 400 MD steps (a check costs about
+        100 steps of a small chain; numerics.MIN_CHECK_STEPS).
+    max_steps
+        step budget of the run (default: what eps_max needs, plus 10%).
+    wall_limit
+        wall-time budget of the run, in seconds.
+
+    protocol
+        'dynamic' (damped molecular dynamics) or 'quasistatic' (continuation of stable
+        equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 2.5e-5 x
+        the pair's strain scale xi_N (t + T)^2 (the Bellini truss's pitchfork strain), is the
+        strain to which contact and losses of stability are located; the largest strain step
+        is 400 x it).
+    force_tol
+        quasi-static only: Newton's method stops when every force component on a free
+        node is below force_tol times the force per node that bends the thin beam by t.
+
+    imperfection
+        an antisymmetric (odd in y) lateral force on every free node, present for the
+        whole run: f_x = imperfection * F_1 * 2 y0 (y0 = -1/2 + j/N, the node's place along the
+        unstrained beam), with F_1 the uniform force per node
+        that alone bends the unstrained beam by its own thickness.  The model is
+        mirror-symmetric (y -> -y); this seeds the antisymmetric modes that a generic
+        imperfection would, so that no run rides a symmetric branch past the point
+        where it loses stability.  0 gives an exactly symmetric run.
+    fd_step
+        quasi-static only: the finite-difference step of the Hessian (central differences of
+        LAMMPS's forces), in units of t.
+    kick
+        quasi-static only: where the equilibrium loses stability, the state steps off along
+        the softest eigenvector by this much (its largest node displacement, in units of t);
+        the sign picks one of the two directions (mirror images where the mode is antisymmetric).
+    decide_early
+        end a run as 'thin' as soon as the thin beam's snap is certain: once, after
+        first contact, the thick beam has been pushed back into its own side past its
+        deflection at contact by its flip threshold (half its free buckled deflection).
+        Such a run gives the outcome and eps_c of the full run but no eps_s (the snap
+        is not simulated).  D* searches use it; their ``early`` check runs the thin end in full.
     """
 
     rate: Optional[float] = None
@@ -213,12 +238,18 @@ class Protocol:
 class Scene:
     """Two clamped beams of thickness t < T, N segments each, centre lines D apart.
 
-    t, T   in-plane thicknesses (units of L), 0 < t < T.
-    N      segments per beam, integer >= 2.
-    D      distance between the centre lines; must exceed (t + T)/2, else the
-           beams overlap at the start.
-    Ec     contact modulus in units of E (Hertz contact stiffness); MODEL.md's
-           limit is hard contact, Ec -> infinity.
+    Attributes
+    ----------
+    t, T
+        in-plane thicknesses (units of L), 0 < t < T.
+    N
+        segments per beam, integer >= 2.
+    D
+        distance between the centre lines; must exceed (t + T)/2, else the
+        beams overlap at the start.
+    Ec
+        contact modulus in units of E (Hertz contact stiffness); MODEL.md's
+        limit is hard contact, Ec -> infinity.
     """
 
     t: float

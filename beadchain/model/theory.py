@@ -5,8 +5,8 @@ Everything here is computed from MODEL.md's constants, not quoted.
 Buckling of a lone clamped chain.  Lateral displacements u_1..u_{N-1} of the
 free nodes (the end nodes and clamp beads do not move sideways).  Turning
 angles are phi_j = (u_{j+1} - 2 u_j + u_{j-1}) / l for j = 0..N, so the bending
-energy is (k_b / 2 l^2) |A u|^2 with A the (N+1) x (N-1) second-difference
-matrix.  A compressive force P in the segments adds -(P / 2 l) |B u|^2, with B
+energy is (k_b / 2 l^2) ||A u||^2 with A the (N+1) x (N-1) second-difference
+matrix.  A compressive force P in the segments adds -(P / 2 l) ||B u||^2, with B
 the N x (N-1) first-difference matrix.  The straight chain is stable while
 k_b/l^2 A^T A - P/l B^T B is positive definite; the first P at which it fails
 is P_b = (k_b / l) mu_min, mu_min the smallest generalised eigenvalue of

@@ -57,7 +57,7 @@ def _by_ratio(N: int, ratio: float):
 def first_guess(t: float, T: float, N: int):
     """A starting D near the expected D*, and how far off it may be (relative).
 
-    From this model's own measured lambda = D*/(t+T) (data/lambda_measured.json): by T/t for
+    From this model's own measured lambda = D*/(t+T) (beadchain/data/lambda_measured.json): by T/t for
     an N with a by-ratio table and T/t inside it (scripts/lambda_guess_table.py), else lambda_N
     interpolated in log N between measured N, or else the Bellini-truss form with this chain's
     xi_N.  The guess only sets where the search starts (and so how many runs it needs), never

@@ -383,7 +383,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         for i, r in zip(order, run([(jobs[i][2], jobs[i][3]) for i in order])):
             results[i] = r
         known: Dict[str, Dict[float, dict]] = {}
-        for (name, value, q, D, expected), r in zip(jobs, results):
+        for (name, value, _, D, expected), r in zip(jobs, results):
             lv.checks.append(Check(name, float(value), float(D), expected, r["outcome"], level))
             known.setdefault(name, {})[float(D)] = r
         # how far did a flipped check move D*?  One probe run, PROBE x tol beyond the mid-point on
@@ -401,7 +401,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         if probes:
             if progress is not None:
                 progress(dict(phase="probe of " + ", ".join(pr[0] for pr in probes), level=level, lo=lo, hi=hi))
-            for (name, value, q, P, up), r in zip(probes, run([(q, P) for _, _, q, P, _ in probes])):
+            for (name, value, _, P, up), r in zip(probes, run([(q, P) for _, _, q, P, _ in probes])):
                 known[name][float(P)] = r
                 lv.checks.append(Check(name, float(value), float(P), "thin" if up else "thick", r["outcome"], level))
                 if up:  # D*_q above hi: bracketed by (hi, P) if P is thin

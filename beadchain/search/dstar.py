@@ -21,9 +21,11 @@ from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
 from ..model.scene import Protocol, Scene
 from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401  (re-exported)
-from .start import first_settings
 
-CLEAN_MARGIN = 1.0  # a D* is called clean where contact comes after eps_b of the thick beam at both ends
+# a D* is called clean where contact comes after eps_b of the thick beam at both ends (contact at
+# eps_b itself, as the thick beam buckles into the thin one in the quasi-static protocol, is not:
+# eps_b located by its own root-finding differs from theory.buckling_strain by about 1e-7)
+CLEAN_MARGIN = 1.0 + 1e-6
 
 
 def is_clean(eps_contacts, eb_thick: float) -> bool:

@@ -453,7 +453,7 @@ def write_csv(rows: Sequence[dict], path) -> int:
 
 
 def paper_reference() -> dict:
-    """The paper's lambda values (data/paper_reference.json, installed as beadchain.data)."""
+    """The paper's lambda values (beadchain/data/paper_reference.json)."""
     from .._resources import data_json
 
     return data_json("paper_reference.json")

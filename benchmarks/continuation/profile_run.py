@@ -1,0 +1,92 @@
+#!/usr/bin/env python
+"""Where one quasi-static run's time goes: force calls, Hessians, factorisations and eigenvalues,
+the snaps' LAMMPS dynamics, the rest.
+
+    python benchmarks/continuation/profile_run.py [--t 0.02 --T 0.03 --N 62 --D 0.0735644] [--repeat 3]
+
+Each part is timed inclusively (a Hessian's force calls are counted in both rows) in one process,
+the approach path computed before the clock starts; median of --repeat runs. Writes profile.md.
+"""
+import argparse
+import statistics
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def one(scene, num):
+    from beadchain.engine import continuation as C
+
+    run = C.ContinuationRun(scene, Path(tempfile.mkdtemp()), num)
+    run.path.extend(scene.D * 1.5)
+    parts = defaultdict(float)
+    ff, solver = run.ff, run.solver
+
+    def timed(name, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                parts[name] += time.perf_counter() - t0
+        return wrapper
+
+    ff.forces = timed("force calls (LAMMPS run 1 and the copies in and out)", ff.forces)
+    ff.hessian = timed("Hessians (coloured central differences, force calls included)", ff.hessian)
+    C.Stiffness.__init__ = timed("factorisations (Cholesky or LU)", C.Stiffness.__init__)
+    C.Stiffness.solve = timed("solves", C.Stiffness.solve)
+    C.scipy.linalg.eigh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigh)
+    C.scipy.linalg.eigvalsh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigvalsh)
+    run.snap = timed("snaps (LAMMPS damped dynamics, their settling checks included)", run.snap)
+    t0 = time.perf_counter()
+    outcome, _ = run.run()
+    total = time.perf_counter() - t0
+    diag = run.diagnostics()
+    run.close()
+    return outcome, total, dict(parts), diag
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t", type=float, default=0.02)
+    ap.add_argument("--T", type=float, default=0.03)
+    ap.add_argument("--N", type=int, default=62)
+    ap.add_argument("--D", type=float, default=0.0735644)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--out", default=str(HERE / "profile.md"))
+    args = ap.parse_args()
+    import importlib
+    import os
+
+    import beadchain as bc
+    from beadchain.engine.numerics import resolve
+
+    scene = bc.Scene(args.t, args.T, args.N, args.D, protocol=bc.Protocol(protocol="quasistatic"))
+    num = resolve(scene)
+    results = []
+    for _ in range(args.repeat):
+        from beadchain.engine import continuation
+
+        importlib.reload(continuation)  # undo the timing wrappers of the last repeat
+        results.append(one(scene, num))
+    outcome, _, _, diag = results[-1]
+    totals = [r[1] for r in results]
+    names = sorted({k for r in results for k in r[2]}, key=lambda k: -statistics.median(r[2].get(k, 0.0) for r in results))
+    lines = [f"N = {args.N} ({args.t:g}, {args.T:g}), D = {args.D:g}: outcome {outcome}; median of {args.repeat} runs, "
+             f"{os.cpu_count()} cores, one process. {diag['strain_steps']} strain steps, {diag['force_calls']} force calls, "
+             f"{diag['hessians']} Hessians, {diag['newton_iterations']} Newton iterations, {len(diag['events'])} losses of "
+             f"stability ({sum(e['kind'] == 'snap' for e in diag['events'])} snaps, {diag['snap_md_steps']} MD steps).", "",
+             "| part (inclusive) | seconds | share of the run |", "|---|---|---|",
+             f"| the whole run | {statistics.median(totals):.3f} | 100% |"]
+    for k in names:
+        v = statistics.median(r[2].get(k, 0.0) for r in results)
+        lines.append(f"| {k} | {v:.3f} | {100 * v / statistics.median(totals):.0f}% |")
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
