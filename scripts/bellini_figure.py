@@ -49,6 +49,7 @@ def main():
     ax.set_title("N = 2")
     ax.legend(fontsize=7)
     fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / "bellini_n2.png", dpi=130)
     lines = ["| t | T | t+T | T/t | D*/(t+T) | clean |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['t']} | {r['T']} | {a:.3f} | {q:.2f} | {b:.4f} | {bool(c)} |" for r, a, q, b, c in zip(rows, s, ratio, lam, clean)]

@@ -28,6 +28,7 @@ import argparse
 import csv
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -377,6 +378,16 @@ def stage_nconv(out: Path, nconv_N):
 
 
 def main():
+    from beadchain.errors import BeadchainError
+
+    try:
+        _main()
+    except BeadchainError as exc:  # nothing to report yet, a bad option: one line, exit 2
+        print(f"Error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="results/paper")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)

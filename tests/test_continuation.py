@@ -178,7 +178,7 @@ def test_default_dstar_is_quasistatic_and_verified():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("N,t,T", [(62, 0.02, 0.03), (4, 0.02, 0.025), (62, 0.05, 0.1)])
+@pytest.mark.parametrize("N,t,T", [(62, 0.02, 0.03), (4, 0.02, 0.025), (4, 0.015, 0.09), (62, 0.05, 0.1)])
 def test_dstar_within_err_of_the_dynamic_converged_reference(N, t, T):
     """Two protocols, one model: the quasi-static D* lies within the two errs combined of the
     dynamic protocol's converged reference (N = 62 (0.02, 0.03): the first loss of stability
@@ -190,15 +190,14 @@ def test_dstar_within_err_of_the_dynamic_converged_reference(N, t, T):
 
 
 @pytest.mark.slow
-def test_contact_as_the_thick_beam_buckles_has_no_clean_quasistatic_switch():
-    """N = 4 (0.015, 0.09), T/t = 6: the beams touch as the thick beam buckles, so contact, not a
-    snap, decides the thick beam's direction (not clean, MODEL.md).  In the push -> 0 limit the
-    outcomes do not switch once with D (thick islands above the first thin run), and the search
-    says so instead of returning a number."""
-    from beadchain.errors import UncleanSwitchError
-
-    with pytest.raises(UncleanSwitchError, match="do not switch cleanly"):
-        bc.find_dstar(bc.Pair(0.015, 0.09, 4), tol=1e-4, workers=2)
+def test_contact_as_the_thick_beam_buckles_is_reported_not_clean():
+    """N = 4 (0.01, 0.1), T/t = 10: the beams touch as the thick beam buckles (it buckles into the
+    thin one), so contact, not a snap, decides its direction; the result says so (clean False), as
+    the dynamic protocol's does, and lies within the two errs of the dynamic converged reference."""
+    res = bc.find_dstar(bc.Pair(0.01, 0.1, 4), tol=1e-4, workers=2)
+    assert res.converged and not res.clean and res.regime.startswith("not clean")
+    ref, ref_err = reference(4, 0.01, 0.1)
+    assert abs(res.dstar - ref) <= res.err + ref_err
 
 
 def test_write_input_of_the_quasistatic_protocol_says_it_writes_the_dynamic_one(tmp_path):

@@ -19,9 +19,8 @@ order of the imperfection, far from any antisymmetric instability of a lone beam
 symmetric part does not feel it to first order.  So the path at imperfection b is the path at
 a with its antisymmetric part scaled by b / a (:func:`rescaled`), exact up to terms of order
 a^2 (a <= DERIVE_MAX, measured against the run at b in tests/test_approach.py and
-``scripts/bench_imperfection_path.py``).  Quasi-static runs share their approach
-the same way: the path is the sequence of equilibria at the coarse strain steps,
-velocities zero.  The path is run by the protocol's driver
+``scripts/bench_imperfection_path.py`` in the history, docs/methods.md).  The path is run by
+the dynamic protocol's driver
 (:meth:`beadchain.engine.driver.Driver.advance_far`).
 
 A dynamic path coasts (``Protocol.coast_rate_factor``, :func:`beadchain.engine.numerics.coast_window`):
@@ -30,7 +29,7 @@ is near a bifurcation, and the path crosses that stretch faster, then settles ba
 approach rate.  Its states from the coast's start until settled are marked (``Approach.plain``
 False) and never started from: a run whose contact falls there starts from the last state
 before the coast.  Runs from the settled states are the runs at the approach rate throughout, to
-rounding (tests/test_approach.py, ``scripts/bench_coast.py``).
+rounding (tests/test_approach.py; ``scripts/bench_coast.py`` in the history, docs/methods.md).
 """
 from __future__ import annotations
 
@@ -144,7 +143,7 @@ def disk_cache(enabled: bool = True):
 # linear to 1e-6 relative, and the symmetric part that the rescaled path keeps of the saved one
 # differs from the run's by a second-order shift, at most 12% of the check's antisymmetric seed,
 # which left outcome, eps_c and eps_s unchanged (eps_s to 2e-12 relative) at N = 4 and 62
-# (tests/test_approach.py, data/results/bench_imperfection_path/)
+# (tests/test_approach.py; bench_imperfection_path in the history, docs/methods.md)
 DERIVE_MAX = 1.0e-4
 
 

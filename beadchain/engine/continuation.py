@@ -10,16 +10,20 @@ push, no imperfection and no rate:
   once per pair (:class:`ApproachPath`): straight up to its buckling strain (located as the strain at
   which the straight chain's smallest Hessian eigenvalue crosses zero), then buckled, the thin beam to
   +x and the thick one to -x, toward each other: the push -> 0 limit, chosen directly.  A run at D
-  starts from the path's last state before beams D apart would overlap.
+  starts from the path's last state before beams D apart would overlap (where that overlap comes
+  as the thick beam buckles, from its first buckled state, in contact at once).
 - **After contact** the pair is followed as one system.  Where a step cannot be accepted (the
   equilibrium ahead is unstable, or Newton finds none near: a fold), the step is halved until it is
-  shorter than ``check_strain``: the strain of the event is located to that tolerance.  There the
-  state steps off along the softest eigenvector of the last stable state (``kick`` x t, a little
-  further on in strain): the vanishing generic imperfection, exactly.  If a stable equilibrium lies
+  shorter than ``check_strain`` (or aimed at the interpolated zero of the smallest eigenvalue):
+  the strain of the event is located to that tolerance.  There the state steps off along the
+  softest eigenvector of the last stable state and, by as much, along the softest one of the other
+  mirror parity (``kick`` x t each, a little further on in strain): the vanishing generic
+  imperfection, which breaks the mirror symmetry of whatever follows.  If a stable equilibrium lies
   nearby (a saddle-free Newton iteration reaches one within a small radius: a supercritical
   branch, or a step that Newton could not take) the continuation goes on from it; otherwise the beams
   snap, and LAMMPS's damped dynamics carries the snap at fixed strain (the damping of the dynamic
-  protocol) until the outcome is decided, or the beams settle and the continuation goes on.
+  protocol) until the outcome is decided, or the beams settle and the continuation goes on (a snap
+  that comes to rest on a saddle steps off its unstable mode again).
 
 The outcome criterion, the series and the dump are those of every run (:mod:`beadchain.model.outcome`,
 :mod:`beadchain.engine.runner`).  Numerical settings (all in :class:`beadchain.Protocol`):
@@ -69,7 +73,6 @@ START_RADIUS = 0.2  # units of t: the contact state where a beam buckles into th
 # the snap's dynamics hands back to the continuation once the kinetic energy is below this
 # fraction of the thin beam's compression energy and a stable equilibrium lies nearby
 SETTLED = 1e-6
-CREEP = 2.0  # units of T: how far a creeping snap is followed by the saddle-free iteration
 SADDLE_REST = 100.0  # a snap at rest on a saddle: forces below this x the Newton tolerance
 SEED_MODES = 8  # the softest modes searched for one of the other parity (the step-off's seed)
 MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
@@ -82,7 +85,7 @@ class Settings:
     """The continuation's numbers, resolved for a scene."""
 
     eps_tol: float  # events located to this strain
-    ftol: float  # Newton: largest force component below this
+    ftol: np.ndarray  # Newton: every force component below this (per coordinate: its beam's scale)
     h: float  # the Hessian's finite-difference step
     kick: float  # step-off amplitude (largest node displacement), signed
     gamma: float  # damping rate of the snap's dynamics
@@ -92,12 +95,16 @@ class Settings:
     @classmethod
     def of(cls, scene: Scene, num: Numerics) -> "Settings":
         p = scene.protocol
-        return cls(eps_tol=num.check_strain, ftol=p.force_tol * theory.push_per_node(scene.t, scene.N, scene.t),
+        # each beam's forces against its own scale: the force per node that bends it by its thickness
+        n = 2 * (scene.N - 1)
+        ftol = p.force_tol * np.concatenate([np.full(n, theory.push_per_node(scene.t, scene.N, scene.t)),
+                                             np.full(n, theory.push_per_node(scene.T, scene.N, scene.T))])
+        return cls(eps_tol=num.check_strain, ftol=ftol,
                    h=p.fd_step * scene.t, kick=p.kick * scene.t, gamma=num.gamma, dt=num.dt, eps_max=num.eps_max)
 
     def key(self, scene: Scene) -> tuple:
         """What the approach path depends on (not D, not the snap's settings)."""
-        return (scene.t, scene.T, scene.N, scene.Ec, self.eps_tol, self.ftol, self.h, self.eps_max)
+        return (scene.t, scene.T, scene.N, scene.Ec, self.eps_tol, scene.protocol.force_tol, self.h, self.eps_max)
 
 
 class Stiffness:
@@ -163,11 +170,11 @@ class Solver:
                 return None
             if not np.all(np.isfinite(f)):
                 return None
-            res = np.max(np.abs(f))
+            res = np.max(np.abs(f) / self.s.ftol)
             if K is not K0 and res > last:  # a Newton step with a fresh Hessian made it worse: no root near
                 return None
             last = res
-            if res < self.s.ftol:
+            if res < 1.0:
                 try:
                     return q, self.stiffness(q)
                 except OutsideBox:
@@ -205,7 +212,7 @@ class Solver:
                 return None
             self.hessians += 1
             K = Stiffness(H)
-            at_rest = np.max(np.abs(f)) < self.s.ftol
+            at_rest = bool(np.all(np.abs(f) < self.s.ftol))
             if at_rest and K.stable:
                 return q, K
             if K.stable:  # positive definite: the saddle-free step is the Newton step
@@ -691,7 +698,6 @@ class ContinuationRun:
         first = True
         done = 0
         settled = SETTLED * scale
-        attempts = 0
         boost = 1.0
         try:
             while done < limit:
@@ -711,19 +717,15 @@ class ContinuationRun:
                     # nearly at rest: a stable equilibrium close by ends the snap (Newton with the
                     # Hessian instead of waiting for the slowest modes to creep in)
                     lmp.commands_list(["unfix snap_nve", "run 0 post no"])
-                    # first a stable state close by; once the motion has died down further it is a
-                    # creep along a soft mode (overdamped: descent is where it goes), and the
-                    # saddle-free iteration may follow it as far as the beams' thickness
-                    radius = NEARBY * self.scene.t if attempts == 0 else CREEP * self.scene.T
-                    attempts += 1
-                    found = self.solver.saddle_free(qq, eps, radius=radius)
+                    # a stable state close by (never far: where the beams go is the dynamics' to say)
+                    found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
                     resting = None
                     if found is None:
                         # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
                         # step-off) can come to rest on a state unstable to an antisymmetric mode,
                         # which the dynamics alone never leaves: step off along that mode too
                         K = self.solver.stiffness(qq)
-                        if not K.stable and np.max(np.abs(ff.forces(qq))) < SADDLE_REST * self.s.ftol:
+                        if not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
                             lam, v = softest(K.H)
                             mirrored = self.mirror[1] * v[self.mirror[0].astype(int)]
                             self.events.append(Event(eps, "snap", lam, float(np.dot(mirrored, v)) > 0))
@@ -739,7 +741,7 @@ class ContinuationRun:
                         return found
                     if resting is not None:
                         qq = resting
-                        attempts, settled = 0, SETTLED * scale
+                        settled = SETTLED * scale
                         v = lmp.numpy.extract_atom("v")
                         v[:, :] = 0.0
                     else:

@@ -61,7 +61,7 @@ class Numerics:
 
 # a check (fix print of a sample, fix halt on the outcome and on a blow-up) parses the input's nested
 # outcome variables: about 170 us at N = 2 and 4, some 100 MD steps of a small chain.  A floor of 400
-# steps keeps them a small part of a small chain's run time (scripts/bench_check_interval.py: the
+# steps keeps them a small part of a small chain's run time (bench_check_interval, docs/methods.md: the
 # same outcomes and eps_c, median run time 0.68x at N = 2, 0.80x at N = 4, 1.01x at N = 62); the
 # checks only look at the run
 MIN_CHECK_STEPS = 400
@@ -94,7 +94,7 @@ def rate_unit(t: float, N: int) -> float:
 # approach rate, the lag the faster rate left decays with the damping: the amplitude of every
 # mode falls as exp(-gamma t / 2), an e-fold per approach_rate * 2 / gamma of strain, and the
 # path's states are started from again after COAST_SETTLE e-folds (at most exp(-COAST_SETTLE)
-# of the lag is left).  Measured against the plain path in scripts/bench_coast.py.
+# of the lag is left).  Measured against the plain path (bench_coast, docs/methods.md).
 COAST_FROM = 4.0
 COAST_TO = 0.85
 COAST_SETTLE = 20.0

@@ -117,7 +117,7 @@ class Protocol:
         is 400 x it).
     force_tol
         quasi-static only: Newton's method stops when every force component on a free
-        node is below force_tol times the force per node that bends the thin beam by t.
+        node is below force_tol times the force per node that bends its beam by its thickness.
 
     imperfection
         an antisymmetric (odd in y) lateral force on every free node, present for the

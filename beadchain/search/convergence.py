@@ -107,7 +107,7 @@ PROBE = 0.5
 # (and the thick end's snapping strain, within 3e-8) were those of the runs slow from contact
 # for slow_from up to 0.0060 (76% of the way); at 0.0062 (84%) the thin end went thick
 SLOW_WINDOW = 0.5
-# ... and only for N >= 16: scripts/bench_rate_window.py (data/results/bench_rate_window/) found
+# ... and only for N >= 16: bench_rate_window (docs/methods.md) found
 # the fast stretch harmless at N = 2, 16 and 62 up to half way, but at N = 4 (0.02, 0.025) even
 # a quarter of the way turned an end's outcome (where runs are short, so little is saved)
 WINDOW_MIN_N = 16

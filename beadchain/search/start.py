@@ -5,9 +5,8 @@ so where it starts decides its cost, not its answer.  The default strain rate (r
 0.08) is slower than needed where the snap is far from the thin beam's bifurcation: in the
 bands of FAST_BANDS the search starts faster, and its rate check (at a quarter of that rate)
 is what shows, on the case at hand, that the faster rate moved D* by less than tol / 2 (or
-refines it, as from any start).  Measured with ``scripts/bench_first_rate.py --start R``
-(fresh caches, 2 workers, tol 1e-4, beside the search from 0.08; ``data/results/bench_first_rate/``,
-README section "The first rate by regime, side by side"), at the regime benchmark's pairs and
+refines it, as from any start).  Measured with ``bench_first_rate --start R`` (in the history, docs/methods.md)
+(fresh caches, 2 workers, tol 1e-4, beside the search from 0.08), at the regime benchmark's pairs and
 the paper sweep's with large T/t:
 
 - N = 2, 2 <= T/t <= 8 (9 pairs): from 0.16 every check held and the bracket was that of the

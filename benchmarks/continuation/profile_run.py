@@ -23,7 +23,7 @@ def one(scene, num):
     run = C.ContinuationRun(scene, Path(tempfile.mkdtemp()), num)
     run.path.extend(scene.D * 1.5)
     parts = defaultdict(float)
-    ff, solver = run.ff, run.solver
+    ff = run.ff
 
     def timed(name, fn):
         def wrapper(*a, **k):

@@ -26,10 +26,12 @@ def main():
     ap.add_argument("--N", type=int, action="append", help="only these N (repeatable)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--limit", type=int, default=None, help="only the first LIMIT pairs (a smoke test)")
     args = ap.parse_args()
     rows = list(csv.DictReader(open(ROOT / "data" / "results" / "regimes.csv")))
     if args.N:
         rows = [r for r in rows if int(r["N"]) in args.N]
+    rows = rows[:args.limit]
     done = set()
     out = Path(args.out)
     if out.exists():
