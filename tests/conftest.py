@@ -1,5 +1,20 @@
+import csv
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+#: the regime table: each pair's default D* beside its slow converged reference, written by
+#: scripts/regimes.py (dynamic protocol; README of data/results/)
+REGIMES = Path(__file__).resolve().parent.parent / "data" / "results" / "regimes.csv"
+
+
+def regime_reference(N: int, t: float, T: float):
+    """The dynamic protocol's converged reference (D*, err) of a regime pair, from REGIMES."""
+    for r in csv.DictReader(open(REGIMES)):
+        if int(r["N"]) == N and float(r["t"]) == t and float(r["T"]) == T:
+            return float(r["ref_dstar"]), float(r["ref_err"])
+    raise KeyError((N, t, T))
 
 
 @pytest.fixture(autouse=True, scope="session")

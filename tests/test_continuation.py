@@ -1,7 +1,6 @@
 """The quasi-static protocol (beadchain.engine.continuation): LAMMPS as a force engine, checked
 against MODEL.md's energy in beadchain.model.energy, and its outcomes and D* against the theory
 and the dynamic protocol's converged references (data/results/regimes.csv)."""
-import csv
 import math
 import tempfile
 from pathlib import Path
@@ -17,18 +16,9 @@ from beadchain.engine.forcefield import LammpsForceField
 from beadchain.engine.numerics import resolve
 from beadchain.model import theory
 from beadchain.model.energy import BeamConstants, chain_energy_forces, contact_energy_forces
+from conftest import regime_reference
 
 QS = bc.Protocol(protocol="quasistatic")
-REGIMES = Path(__file__).resolve().parent.parent / "data" / "results" / "regimes.csv"
-
-
-def reference(N, t, T):
-    """The dynamic protocol's converged reference D* +- err of a regime pair (data/results/regimes.csv,
-    written by scripts/regimes.py)."""
-    for r in csv.DictReader(open(REGIMES)):
-        if int(r["N"]) == N and float(r["t"]) == t and float(r["T"]) == T:
-            return float(r["ref_dstar"]), float(r["ref_err"])
-    raise KeyError((N, t, T))
 
 
 def _touching_state(ff, eps, depth):
@@ -162,7 +152,7 @@ def test_bellini_truss_dstar_as_t_plus_T_vanishes():
     lam0 = 0.5 + math.sqrt(theory.xi(2) / 2.0)
     small = bc.find_dstar(bc.Pair(0.005, 0.01, 2), tol=1e-6, verify=False)
     assert small.lam == pytest.approx(lam0, abs=2e-4)
-    ref, _ = reference(2, 0.02, 0.04)
+    ref, _ = regime_reference(2, 0.02, 0.04)
     assert abs(small.lam - lam0) < abs(ref / 0.06 - lam0)
 
 
@@ -173,7 +163,7 @@ def test_default_dstar_is_quasistatic_and_verified():
     assert res.protocol["protocol"] == "quasistatic"
     assert res.converged and res.err < 1e-4
     assert {c["setting"] for c in res.checks} >= {"step", "newton", "fd", "kick", "damping x2", "damping /2"}
-    ref, ref_err = reference(2, 0.026, 0.072)
+    ref, ref_err = regime_reference(2, 0.026, 0.072)
     assert abs(res.dstar - ref) <= res.err + ref_err
 
 
@@ -184,7 +174,7 @@ def test_dstar_within_err_of_the_dynamic_converged_reference(N, t, T):
     dynamic protocol's converged reference (N = 62 (0.02, 0.03): the first loss of stability
     after contact is antisymmetric)."""
     res = bc.find_dstar(bc.Pair(t, T, N), tol=1e-4, workers=2)
-    ref, ref_err = reference(N, t, T)
+    ref, ref_err = regime_reference(N, t, T)
     assert res.converged and res.err < 1e-4
     assert abs(res.dstar - ref) <= res.err + ref_err
 
@@ -196,7 +186,7 @@ def test_contact_as_the_thick_beam_buckles_is_reported_not_clean():
     the dynamic protocol's does, and lies within the two errs of the dynamic converged reference."""
     res = bc.find_dstar(bc.Pair(0.01, 0.1, 4), tol=1e-4, workers=2)
     assert res.converged and not res.clean and res.regime.startswith("not clean")
-    ref, ref_err = reference(4, 0.01, 0.1)
+    ref, ref_err = regime_reference(4, 0.01, 0.1)
     assert abs(res.dstar - ref) <= res.err + ref_err
 
 

@@ -2,6 +2,7 @@
 import pytest
 
 import beadchain as bc
+from conftest import regime_reference
 from beadchain.model.scene import Protocol
 from beadchain.search.dstar import Pair, Searcher, find_dstar
 from beadchain.search.start import first_settings
@@ -175,11 +176,12 @@ def test_near_equal_n4_push_refinement_with_a_slow_approach_converges(tmp_path):
     approach kept at the first rate (0.08), pushes of 3e-7 and 3e-8 delayed the thick beam's
     buckling past contact, D* drifted upward and at 3e-8 the outcomes stopped switching once with
     D (the search ended in an error).  A smaller push now slows the approach to the rate after
-    contact; slow searches at push 3e-5 to 3e-8 with the approach at 0.02 or 0.005 all give
-    D* = 0.035707 (bracket 1.3e-5, measured), and the default search must end there."""
+    contact; the search must end within its err and the reference's of the pair's converged
+    reference (data/results/regimes.csv)."""
     res = find_dstar(Pair(0.0125, 0.0175, 4), tol=1e-4, workers=2, cache=tmp_path / "r.jsonl", protocol=bc.Protocol())
     assert res.status == "converged" and res.err < 1e-4
-    assert abs(res.dstar - 0.035707) <= res.err + 7e-6
+    ref, ref_err = regime_reference(4, 0.0125, 0.0175)
+    assert abs(res.dstar - ref) <= res.err + ref_err
     assert len(res.levels) > 1 and any(lv["protocol"]["push"] < 3e-4 for lv in res.levels)
 
 

@@ -36,7 +36,26 @@ MATRIX = (
 SLICE = [cell(N=2, Ec=1e3), cell(N=2, Ec=1e6), cell(N=3), cell(N=2, D="contact"), cell(N=2, D="far"),
          cell(t=0.01, T=0.0105, N=2), cell(t=0.1, T=0.2, N=2)]
 
-CLEAR = ("timestep", "dt-factor", "budget", "eps-max", "eps_max", "overlap", "Ec", "wall-limit")
+# what a clear error names: the flag or the parameter to change (a LAMMPS failure's part after
+# "likely cause:", whose scene description names Ec= in every message and so proves nothing)
+FLAGS = ("--dt-factor", "--wall-limit", "--max-steps", "--eps-max", "--Ec", "--rate", "must be", "a larger D")
+
+
+def clear(msg: str) -> bool:
+    """Does the message say what to change?  A LAMMPS failure must carry a hint of its own, not the
+    generic "see the LAMMPS message"; a budget or parameter error names its flag or range."""
+    cause = msg.split("likely cause:", 1)[1] if "likely cause:" in msg else msg
+    return "see the LAMMPS message" not in cause and any(flag in cause for flag in FLAGS)
+
+
+def test_the_clear_error_check_refuses_a_message_without_a_cause():
+    """The check itself, against deliberately broken messages: a LAMMPS failure with the generic
+    hint, or one that only describes the scene, is not clear; the hints the drivers give are."""
+    scene = "LAMMPS failed for scene.t=0.026, scene.T=0.072, N=4, D=0.1, Ec=10000.0 (dt = 0.01, limited by contact)"
+    assert not clear(f"{scene}: ERROR: Bond atoms missing -- likely cause: see the LAMMPS message")
+    assert not clear(f"{scene}: ERROR: something")
+    assert clear(f"{scene}: ERROR: Out of range atoms -- likely cause: the timestep is too large (lower --dt-factor)")
+    assert clear("run exceeded its wall-time budget of 1 s (--wall-limit) at eps = 0.01; raise --wall-limit")
 
 
 def _check(c, wall_limit):
@@ -53,7 +72,7 @@ def _check(c, wall_limit):
     except (BudgetExceededError, SimulationError, ParameterError) as exc:
         msg = str(exc)
         record.update(result="error", error=type(exc).__name__, message=msg[:300], outcomes=outcomes)
-        assert any(k in msg for k in CLEAR), f"unclear error for {c['label']}: {msg}"
+        assert clear(msg), f"unclear error for {c['label']}: {msg}"
     record["wall_s"] = round(time.perf_counter() - start, 2)
     log = os.environ.get("BEADCHAIN_MATRIX_LOG")
     if log:

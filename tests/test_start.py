@@ -7,6 +7,7 @@ import pytest
 from click.testing import CliRunner
 
 import beadchain as bc
+from conftest import regime_reference
 from beadchain.cli import main
 from beadchain.search import dstar
 from beadchain.search.start import first_settings, start_rate_factor
@@ -96,10 +97,10 @@ def test_a_real_n2_search_from_the_faster_rate_gives_the_default_rates_bracket(t
 def test_a_real_n62_search_from_the_faster_rate_lies_at_the_converged_reference(tmp_path):
     """N = 62 (0.015, 0.09), T/t = 6: started at rate_factor 0.32, every check (push / 10, rate
     0.08, imperfection / 10, the thin end in full) holds at its bracket, and D* lies within its
-    err and 1e-4 of the slow converged reference 0.161236 +- 1.8e-5 (push 3e-5, rate_factor 0.02,
-    tol 5e-5; data/results/regimes.csv).  Measured: 0.161260 +- 3.6e-5, 15 runs, about 25 s."""
+    err and 1e-4 of the slow converged reference (data/results/regimes.csv)."""
     res = bc.find_dstar(bc.Pair(0.015, 0.09, 62), tol=1e-4, workers=2, cache=tmp_path / "runs.jsonl",
                         protocol=first_settings(0.015, 0.09, 62))
     assert res.status == "converged" and res.levels[0]["protocol"]["rate_factor"] == 0.32
-    assert abs(res.dstar - 0.161236) <= min(res.err, 1e-4)
+    ref, _ = regime_reference(62, 0.015, 0.09)
+    assert abs(res.dstar - ref) <= min(res.err, 1e-4)
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"

@@ -11,7 +11,7 @@ push, no imperfection and no rate:
   which the straight chain's smallest Hessian eigenvalue crosses zero), then buckled, the thin beam to
   +x and the thick one to -x, toward each other: the push -> 0 limit, chosen directly.  A run at D
   starts from the path's last state before beams D apart would overlap (where that overlap comes
-  as the thick beam buckles, from its first buckled state, in contact at once).
+  as the thick beam buckles, the run crosses the buckling itself, stepping off toward the thin beam).
 - **After contact** the pair is followed as one system.  Where a step cannot be accepted (the
   equilibrium ahead is unstable, or Newton finds none near: a fold), the step is halved until it is
   shorter than ``check_strain`` (or aimed at the interpolated zero of the smallest eigenvalue):
@@ -69,7 +69,6 @@ STEP_OFF = 10
 # largest node displacement from the kicked state): further is a snap, left to the dynamics
 NEARBY = 0.2
 SADDLE_FREE_ITERATIONS = 40
-START_RADIUS = 0.2  # units of t: the contact state where a beam buckles into the other, from the overlapping one
 # the snap's dynamics hands back to the continuation once the kinetic energy is below this
 # fraction of the thin beam's compression energy and a stable equilibrium lies nearby
 SETTLED = 1e-6
@@ -554,19 +553,15 @@ class ContinuationRun:
         k = self.path.before(D)
         if k is None:
             return "no-contact", None
-        at_buckling = self.path.buckled.get(k + 1)
-        if at_buckling is not None:
-            # beams D apart first overlap as a beam leaves its straight state: it buckles toward
-            # the other beam (the push -> 0 limit) and meets it at once.  The run starts from the
-            # path's first buckled state (just overlapping) instead of crossing the buckling itself
-            if at_buckling == "thin":
-                from ..errors import ContactRegimeError
+        if self.path.buckled.get(k + 1) == "thin":
+            from ..errors import ContactRegimeError
 
-                raise ContactRegimeError(
-                    f"at D = {D:.6g} the beams touch as the thin beam buckles (eps_b = {self.path.eb['thin']:.3g}): "
-                    f"only {D - 0.5 * (self.scene.t + self.scene.T):.3g} above the overlap distance (t+T)/2, where the "
-                    "model does not define the outcome; use a larger D")
-            k += 1
+            raise ContactRegimeError(
+                f"at D = {D:.6g} the beams touch as the thin beam buckles (eps_b = {self.path.eb['thin']:.3g}): "
+                f"only {D - 0.5 * (self.scene.t + self.scene.T):.3g} above the overlap distance (t+T)/2, where the "
+                "model does not define the outcome; use a larger D")
+        # where beams D apart first overlap as the thick beam leaves its straight state, the run
+        # crosses that buckling itself, and its step-off there is turned toward the thin beam (event)
         eps0 = self.path.eps[k]
         rel = self.path.rel[k]
         self.ff.set_strain(eps0)
@@ -578,21 +573,12 @@ class ContinuationRun:
         branch = Branch()
         eps_c = None
         apart = True  # no contact yet, nor within eps_tol ahead
-        if at_buckling is None:
-            # the path's state is an equilibrium here too (the beams do not touch yet: the same forces)
-            K = self.solver.stiffness(q)
-            if not K.stable:
-                raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
-            branch.add(eps0, q, K)
-            self.observe(eps0, q, False)
-        else:
-            found = self.solver.saddle_free(q, eps0, radius=START_RADIUS * self.scene.t)
-            if found is None:
-                raise SimulationError(f"no stable state in contact as the thick beam buckles (eps = {eps0:.6g}, "
-                                      f"D = {D:.6g})")
-            branch.add(eps0, *found)
-            eps_c, apart = self.path.eb["thick"], False  # contact comes with the buckling
-            self.observe(eps0, found[0], self.touching(found[0]))
+        # the path's state is an equilibrium here too (the beams do not touch yet: the same forces)
+        K = self.solver.stiffness(q)
+        if not K.stable:
+            raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
+        branch.add(eps0, q, K)
+        self.observe(eps0, q, False)
         h = FIRST_STEP * self.s.eps_tol
         max_h = MAX_STEP * self.s.eps_tol
         while True:
@@ -626,17 +612,25 @@ class ContinuationRun:
                                        wall_s=time.perf_counter() - self.start))
                 continue
             # an event at branch.eps[-1]: step off along the softest mode of the last stable state
-            if eps_c is None:  # right at contact (Newton could not take the first step in contact)
+            before_contact = eps_c is None
+            if eps_c is None:  # at contact (or at the thick beam's buckling, with contact at once)
                 eps_c = branch.eps[-1]  # contact within eps_tol ahead
-            outcome = self.event(branch)
+            outcome = self.event(branch, toward=before_contact)
             if outcome is not None:
                 return outcome, eps_c
             h = FIRST_STEP * self.s.eps_tol
 
-    def event(self, branch: Branch) -> Optional[str]:
+    def event(self, branch: Branch, toward: bool = False) -> Optional[str]:
         """Leave the last stable state at a loss of stability: the outcome if the snap decided
-        one, else None with ``branch`` moved on to the stable state reached."""
+        one, else None with ``branch`` moved on to the stable state reached.  ``toward``: the beams
+        have not touched yet (a beam's own buckling): the step-off bends it toward the other beam,
+        the push -> 0 limit, as on the approach path."""
         lam, v, seed = self.step_off(branch.K.H)
+        if toward:
+            n = self.ff.n // 2
+            lean = float(np.mean(v[0:n:2]) - np.mean(v[n::2]))  # thin to +x, thick to -x
+            if lean < 0:
+                v = -v
         symmetric = self.parity(v) > 0
         eps = branch.eps[-1] + STEP_OFF * self.s.eps_tol
         pred = branch.predict(eps)

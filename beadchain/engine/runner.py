@@ -180,7 +180,7 @@ class LammpsRunner:
             scene=scene, outcome=outcome, eps_contact=eps_c,
             eps_snap=snap_strain(series, outcome, eps_c) if decided else None,
             eps_decided=float(series[-1, 0]) if decided and len(series) else None,
-            steps=run.accepted, dt=num.dt, dt_limit=f"quasi-static (strain steps; the snaps' dynamics: {num.dt_limit})",
+            steps=run.accepted, dt=num.dt, dt_limit=f"{num.dt_limit}; the timestep of the snaps' dynamics (the rest is strain steps)",
             wall_s=time.perf_counter() - start, numerics=num.to_dict(), series=series, diagnostics=run.diagnostics(),
         )
 
