@@ -196,3 +196,18 @@ def test_write_input_of_the_quasistatic_protocol_says_it_writes_the_dynamic_one(
     assert res.exit_code == 0, res.output
     assert "cannot express the continuation" in res.output
     assert "fix             integrate free nve" in (tmp_path / "in" / "in.beadchain").read_text()
+
+
+@pytest.mark.parametrize("N,t,T", [(2, 0.026, 0.072), (4, 0.026, 0.072), (4, 0.01, 0.04)])
+def test_one_switch_across_dstar(N, t, T):
+    """MODEL.md: for D < D* the thick beam snaps, for D > D* the thin one.  Runs every 1e-4 of D
+    from 4e-4 below to 4e-4 above the dynamic converged reference switch once, from thick to
+    thin, within the reference's err (no islands of either outcome: a snap handled by long-range
+    descent instead of dynamics made some)."""
+    ref, ref_err = regime_reference(N, t, T)
+    Ds = ref + 1e-4 * np.arange(-4, 5)
+    out = [bc.run(bc.Scene(t, T, N, float(D), protocol=QS)).outcome for D in Ds]
+    switches = [i for i in range(len(out) - 1) if out[i] != out[i + 1]]
+    assert out[0] == "thick" and out[-1] == "thin" and len(switches) == 1, list(zip(Ds.round(6), out))
+    i = switches[0]
+    assert Ds[i] - ref_err - 1e-4 <= ref <= Ds[i + 1] + ref_err + 1e-4
