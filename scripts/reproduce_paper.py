@@ -48,7 +48,7 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N, search_workers: in
     import beadchain as bc
     from beadchain.study.sweep import make_tasks, run_sweep
 
-    protocol = bc.Protocol()
+    protocol = bc.Protocol(protocol="quasistatic")  # the default of `beadchain dstar` and `sweep`
     cache = str(out / "runs.jsonl")
     tasks = (make_tasks(_pairs("paper_n2_n4.csv"), [2, 4], tol, protocol, 1e4, cache, first_rate_by_regime=True)
              + make_tasks(_pairs("paper_n62.csv"), [62], tol, protocol, 1e4, cache, first_rate_by_regime=True)
