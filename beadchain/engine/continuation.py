@@ -392,11 +392,8 @@ class ApproachPath:
         self.thick_buckled = False
 
     def _keep(self, eps: float, q: np.ndarray):
-        rel = self.ff.positions(q) if self.ff.eps == eps else None
-        if rel is None:
-            self.ff.set_strain(eps)
-            rel = self.ff.positions(q)
-        rel = rel.copy()
+        self.ff.set_strain(eps)  # (nothing to do where the strain is already eps)
+        rel = self.ff.positions(q)
         per = self.scene.N + 3
         rel[:per, 0] += 0.5 * FAR
         rel[per:, 0] -= 0.5 * FAR
@@ -503,11 +500,10 @@ class ContinuationRun:
         self.accepted = 0
         self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
         self.start = time.perf_counter()
-        per = scene.N + 3
-        self.mirror = self._mirror_map(per)
+        self.mirror_idx, self.mirror_sign = self._mirror_map()
 
     # ---------------------------------------------------------------- observations
-    def _mirror_map(self, per: int) -> np.ndarray:
+    def _mirror_map(self) -> tuple:
         """Index map and signs of y -> -y on the free coordinates (node j <-> N - j, y -> -y)."""
         n = self.scene.N - 1
         idx = np.empty(self.ff.n, dtype=int)
@@ -517,7 +513,7 @@ class ContinuationRun:
                 k = b + (n - 1 - i)
                 idx[2 * (b + i)], idx[2 * (b + i) + 1] = 2 * k, 2 * k + 1
                 sign[2 * (b + i) + 1] = -1.0
-        return np.stack([idx, sign])
+        return idx, sign
 
     def deflections(self, q: np.ndarray) -> tuple:
         xy = np.reshape(q, (-1, 2))
@@ -658,7 +654,7 @@ class ContinuationRun:
 
     def parity(self, v: np.ndarray) -> float:
         """+1 for a mode even under y -> -y (node j <-> N - j, y -> -y), -1 for an odd one."""
-        return float(np.sign(np.dot(self.mirror[1] * v[self.mirror[0].astype(int)], v)))
+        return float(np.sign(np.dot(self.mirror_sign * v[self.mirror_idx], v)))
 
     def step_off(self, H: np.ndarray):
         """(smallest eigenvalue, its eigenvector, the softest eigenvector of the other parity or
@@ -721,8 +717,7 @@ class ContinuationRun:
                         K = self.solver.stiffness(qq)
                         if not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
                             lam, v = softest(K.H)
-                            mirrored = self.mirror[1] * v[self.mirror[0].astype(int)]
-                            self.events.append(Event(eps, "snap", lam, float(np.dot(mirrored, v)) > 0))
+                            self.events.append(Event(eps, "snap", lam, self.parity(v) > 0))
                             # each time the beams are found resting there again (an unstable mode
                             # so soft that its growth from the step-off takes longer than the
                             # dynamics waits), the step-off along it is ten times larger: the state
@@ -761,7 +756,7 @@ class ContinuationRun:
         return np.asarray(self.rows, dtype=float).reshape(-1, 5)
 
     def diagnostics(self) -> dict:
-        return dict(strain_steps=self.accepted, force_calls=self.ff.calls + 0, hessians=self.solver.hessians,
+        return dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
                     newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
                     events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
                     approach_wall_s=round(self.path.wall, 4))
