@@ -58,7 +58,8 @@ MAX_STEP = 400
 MAX_STEP_APPROACH = 4000
 FIRST_STEP = 16  # the first step after a start or an event, in units of check_strain
 NEWTON_ITERATIONS = 8  # Newton iterations per strain step before the step is halved
-CHORD_ITERATIONS = 3  # of those, the first ones reuse the last accepted state's Hessian
+FLOOR = 4.0  # an equilibrium at the forces' round-off: every force within this x its round-off
+CHORD_RATE = 4.0  # the last accepted state's Hessian is reused while each iteration gains this factor
 # a corrector that moves the state by more than this fraction of the predicted step (plus a
 # floor of JUMP_FLOOR t) is taken for a jump to another branch, and the step is halved
 JUMP = 1.0
@@ -77,6 +78,8 @@ SEED_MODES = 8  # the softest modes searched for one of the other parity (the st
 MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
+RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
+RITZ_SWEEPS = 2
 
 
 @dataclass
@@ -149,6 +152,7 @@ class Solver:
         self.ff, self.s = ff, s
         self.hessians = 0
         self.newton = 0
+        self.floored = 0  # equilibria accepted at the forces' round-off, above the Newton tolerance
 
     def stiffness(self, q) -> Stiffness:
         self.hessians += 1
@@ -156,7 +160,7 @@ class Solver:
 
     def equilibrium(self, q0: np.ndarray, eps: float, K0: Optional[Stiffness] = None, limit: Optional[float] = None):
         """Newton from q0 at strain eps: (q, its Stiffness) on convergence, None otherwise.  The
-        first CHORD_ITERATIONS reuse K0 (the chord method), later ones a fresh Hessian;
+        iterations reuse K0 (the chord method) while each gains CHORD_RATE, later ones a fresh Hessian;
         ``limit`` bounds the corrector's displacement from q0."""
         self.ff.set_strain(eps)
         q = q0.copy()
@@ -170,15 +174,18 @@ class Solver:
             if not np.all(np.isfinite(f)):
                 return None
             res = np.max(np.abs(f) / self.s.ftol)
-            if K is not K0 and res > last:  # a Newton step with a fresh Hessian made it worse: no root near
-                return None
+            if K is not K0 and res > last:  # a Newton step with a fresh Hessian made it worse: no root
+                return self._floored(q)     # near, unless the forces are at their round-off already
+            # the chord iterations go on while each divides the residual by CHORD_RATE at least (a
+            # force call each, against the 20 or more of a fresh Hessian)
+            slow = res > last / CHORD_RATE
             last = res
             if res < 1.0:
                 try:
                     return q, self.stiffness(q)
                 except OutsideBox:
                     return None
-            if K is None or (K is K0 and it >= CHORD_ITERATIONS):
+            if K is None or (K is K0 and it >= 1 and slow):
                 try:
                     K = self.stiffness(q)
                 except OutsideBox:
@@ -190,6 +197,42 @@ class Solver:
             q = q + dq
             if limit is not None and np.max(np.abs(q - q0)) > limit:
                 return None
+        return self._floored(q)
+
+    def round_off(self, q: np.ndarray) -> np.ndarray:
+        """Each beam's force round-off at q: the largest change of a force component when every
+        coordinate moves by one or two units in the last place (forces cannot be resolved finer),
+        per coordinate."""
+        f = self.ff.forces(q)
+        rng = np.random.default_rng(len(q))
+        worst = np.zeros_like(f)
+        for _ in range(2):
+            nudged = q + rng.choice((-1.0, 1.0), size=q.shape) * np.spacing(np.abs(q) + 1.0)
+            worst = np.maximum(worst, np.abs(self.ff.forces(nudged) - f))
+        half = len(q) // 2
+        return np.concatenate([np.full(half, worst[:half].max()), np.full(len(q) - half, worst[half:].max())])
+
+    def _at_round_off(self, q: np.ndarray, f: np.ndarray) -> bool:
+        """Forces above the Newton tolerance but within FLOOR x their round-off (counted)."""
+        if np.max(np.abs(f) / self.s.ftol) > 1e4:  # far from it: not worth the three force calls
+            return False
+        if np.all(np.abs(f) < FLOOR * self.round_off(q)):
+            self.floored += 1
+            return True
+        return False
+
+    def _floored(self, q: np.ndarray):
+        """Newton stalled at q: an equilibrium if every force is within FLOOR x its round-off (the
+        Newton tolerance asked for is below what LAMMPS's forces resolve, as at N >= 128 with
+        force_tol 1e-8; counted in ``floored``), else None."""
+        try:
+            f = self.ff.forces(q)
+            tol = np.maximum(self.s.ftol, FLOOR * self.round_off(q))
+            if np.all(np.isfinite(f)) and np.all(np.abs(f) < tol):
+                self.floored += 1
+                return q, self.stiffness(q)
+        except OutsideBox:
+            pass
         return None
 
     def saddle_free(self, q0: np.ndarray, eps: float, radius: float, away: Optional[np.ndarray] = None):
@@ -211,7 +254,7 @@ class Solver:
                 return None
             self.hessians += 1
             K = Stiffness(H)
-            at_rest = bool(np.all(np.abs(f) < self.s.ftol))
+            at_rest = bool(np.all(np.abs(f) < self.s.ftol)) or self._at_round_off(q, f)
             if at_rest and K.stable:
                 return q, K
             if K.stable:  # positive definite: the saddle-free step is the Newton step
@@ -235,21 +278,72 @@ class Solver:
         return None
 
 
+def ritz(K: Stiffness, V: Optional[np.ndarray], k: int = RITZ_VECTORS, sweeps: int = RITZ_SWEEPS):
+    """The smallest Ritz value of a positive definite stiffness after ``sweeps`` of inverse subspace
+    iteration (from V, the last state's subspace, or from a fixed start), and the new subspace.
+
+    Two solves with the Cholesky factor already at hand per sweep: far cheaper than an eigenvalue
+    routine.  A Ritz value is never below the smallest eigenvalue; it converges fastest exactly where
+    it matters, as that eigenvalue goes to zero."""
+    n = K.H.shape[0]
+    if n <= 2 * k:  # a small matrix: its eigenvalue directly
+        return lowest(K.H), None
+    if V is None or V.shape != (n, k):
+        V = np.cos(np.outer(np.arange(n) + 0.5, np.arange(1, k + 1)) * (math.pi / n))
+    for _ in range(sweeps):
+        V, _ = np.linalg.qr(K.solve(V))
+    w = np.linalg.eigvalsh(V.T @ K.H @ V)
+    return float(w[0]), V
+
+
+def zero_ahead(eps: List[float], lam: List[float]) -> Optional[float]:
+    """Where the smallest eigenvalue, sampled at the last accepted states, is expected to reach zero
+    (None: it is not falling).  Through three samples the strain is interpolated as a quadratic in the
+    eigenvalue (exact at a fold, where lam^2 is linear in the strain, and at a bifurcation, where lam
+    is); through two, lam^2 is taken linear (exact at a fold, early at a bifurcation: never late)."""
+    if len(lam) < 2 or not lam[-1] < lam[-2] or lam[-1] <= 0:
+        return None
+    e1, e2, l1, l2 = eps[-2], eps[-1], lam[-2], lam[-1]
+    two = e2 + l2 * l2 * (e2 - e1) / (l1 * l1 - l2 * l2)
+    if len(lam) >= 3 and lam[-3] > l1:
+        e0, l0 = eps[-3], lam[-3]
+        three = (e0 * l1 * l2 / ((l0 - l1) * (l0 - l2)) + e1 * l0 * l2 / ((l1 - l0) * (l1 - l2))
+                 + e2 * l0 * l1 / ((l2 - l0) * (l2 - l1)))
+        if e2 < three:
+            return float(three)
+    return float(two)
+
+
 @dataclass
 class Branch:
-    """Accepted states of one path: strains, free coordinates, Hessian of the last."""
+    """Accepted states of one path: strains, free coordinates, Hessian of the last, and the
+    smallest eigenvalue's estimates along them (:func:`ritz`)."""
 
     eps: List[float] = field(default_factory=list)
     q: List[np.ndarray] = field(default_factory=list)
     K: Optional[Stiffness] = None
     lam: Optional[float] = None  # the last state's smallest eigenvalue, once asked for
     crossing: Optional[float] = None  # where the smallest eigenvalue is expected to cross zero ahead
+    ritz: List[float] = field(default_factory=list)  # Ritz estimates of lam at eps[-len(ritz):]
+    V: Optional[np.ndarray] = None
 
     def add(self, eps, q, K):
         self.eps.append(float(eps))
         self.q.append(q)
         self.K = K
         self.lam = None
+        if len(self.eps) > 3:  # the predictors look back three states at most
+            del self.eps[0], self.q[0]
+        if K is not None and K.stable:
+            est, self.V = ritz(K, self.V)
+            self.ritz = (self.ritz + [est])[-3:]
+        else:
+            self.ritz = []
+
+    def ahead(self) -> Optional[float]:
+        """The strain where the smallest eigenvalue is expected to cross zero next (see zero_ahead)."""
+        n = len(self.ritz)
+        return zero_ahead(self.eps[-n:], self.ritz) if n >= 2 else None
 
     def smallest(self) -> float:
         if self.lam is None:
@@ -264,8 +358,10 @@ class Branch:
         return self.q[-1] + a * (self.q[-1] - self.q[-2])
 
     def restart(self):
-        """Forget the secant (after an event or a jump in state)."""
+        """Forget the secant and the eigenvalue's history (after an event or a jump in state)."""
         del self.eps[:-1], self.q[:-1]
+        self.ritz = self.ritz[-1:]
+        self.crossing = None
 
 
 def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: float,
@@ -273,8 +369,14 @@ def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: 
     """One accepted step of at most h along ``branch``: (new h) on success, or None where the step was
     halved below eps_tol without a stable equilibrium ahead (an event at branch.eps[-1])."""
     eps_a = branch.eps[-1]
-    if branch.crossing is not None and branch.crossing > eps_a:  # do not step past a known crossing
-        h = min(h, max(eps_tol, branch.crossing - eps_a - 0.25 * eps_tol))
+    if branch.crossing is not None and branch.crossing <= eps_a:
+        branch.crossing = None
+    # do not step past a known crossing, nor past where the smallest eigenvalue is expected to
+    # cross zero: the event is then located in a few trials, not by halving from the largest step
+    ahead = [c for c in (branch.crossing, branch.ahead()) if c is not None and c > eps_a]
+    if ahead:
+        h = min(h, max(eps_tol, min(ahead) - eps_a - 0.25 * eps_tol))
+    first = True
     while h >= eps_tol:
         eps = eps_a + h
         pred = branch.predict(eps)
@@ -285,7 +387,9 @@ def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: 
             branch.add(eps, *found)
             if branch.crossing is not None and branch.crossing <= eps:
                 branch.crossing = None
-            return min(max_h, 2.0 * h)
+            # the step grows after a step taken at the first trial; after a shortened one, it is
+            # kept (doubling it again would fail the same way)
+            return min(max_h, 2.0 * h) if first else h
         if found is not None and not found[1].stable:
             # an unstable equilibrium ahead: the smallest eigenvalue crossed zero in between; its
             # linear interpolation says where, and the next trial aims just short of it
@@ -295,8 +399,10 @@ def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: 
                 branch.crossing = cross
                 aim = cross - eps_a - 0.25 * eps_tol
                 h = min(0.9 * h, aim)
+                first = False
                 continue
         h *= 0.5
+        first = False
     return None
 
 
@@ -758,6 +864,7 @@ class ContinuationRun:
     def diagnostics(self) -> dict:
         return dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
                     newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
+                    floored=self.solver.floored + self.path.solver.floored,
                     events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
                     approach_wall_s=round(self.path.wall, 4))
 

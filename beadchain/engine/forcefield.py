@@ -61,8 +61,24 @@ class LammpsForceField:
         self.box = (b["xlo"], b["xhi"], b["ylo"], b["yhi"])
         self.calls = 0
         self._colour_cache: dict = {}
+        self._fixed = np.setdiff1d(np.arange(2 * self.per), self.free_ids)
+        self._cached: dict = {}
         self.eps = None
         self.set_strain(0.0)
+
+    def array(self, name: str) -> np.ndarray:
+        """LAMMPS's per-atom array ``name`` ('x', 'v', 'f') as a NumPy view, kept while LAMMPS keeps
+        the array where it was (its address is checked at every use: a few microseconds, against
+        ten for a new view)."""
+        import ctypes
+
+        ptr = self.lmp.extract_atom(name)
+        addr = ctypes.cast(ptr[0], ctypes.c_void_p).value if ptr else None
+        held = self._cached.get(name)
+        if held is None or held[0] != addr:
+            held = (addr, self.lmp.numpy.extract_atom(name))
+            self._cached[name] = held
+        return held[1]
 
     # ------------------------------------------------------------------ positions
     def straight(self, eps: float) -> np.ndarray:
@@ -74,9 +90,9 @@ class LammpsForceField:
         """Put the end nodes and clamp beads where strain ``eps`` puts them."""
         if eps == self.eps:
             return
-        x = self.lmp.numpy.extract_atom("x")
+        x = self.array("x")
         full = self.straight(eps)
-        fixed = np.setdiff1d(np.arange(2 * self.per), self.free_ids)
+        fixed = self._fixed
         x[self.local[fixed], 0] = full[fixed, 0]
         x[self.local[fixed], 1] = full[fixed, 1]
         self.eps = eps
@@ -96,7 +112,7 @@ class LammpsForceField:
         lo, hi = xy.min(axis=0), xy.max(axis=0)
         if not (lo[0] > self.box[0] and hi[0] < self.box[1] and lo[1] > self.box[2] and hi[1] < self.box[3]):
             raise OutsideBox("a bead left the box")  # (a NaN fails every comparison)
-        x = self.lmp.numpy.extract_atom("x")
+        x = self.array("x")
         x[self.free_local, 0] = xy[:, 0]
         x[self.free_local, 1] = xy[:, 1]
 
@@ -106,7 +122,7 @@ class LammpsForceField:
         self._place(q)
         self.lmp.command("run 1 pre no post no")
         self.calls += 1
-        f = self.lmp.numpy.extract_atom("f")
+        f = self.array("f")
         return np.array(f[self.free_local, :2]).ravel()
 
     def energy(self, q: np.ndarray) -> float:

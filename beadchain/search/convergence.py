@@ -447,7 +447,7 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                               f"push / {PUSH_FACTOR:g}, rate / {RATE_FACTOR:g}, imperfection {checked[2][1]:.2g}")
                            + (f", the rate from contact (not from eps = {p.slow_from:.4g})" if p.slow_window else "")
                            + (", the thin end in full (no early decision)" if p.decide_early else "")
-                           + ", measured on this case")
+                           + ", measured on this case" + _floor_note(known))
         q = refine(p, big, check_strain)
         if lv.joint:  # the joint move, not the rate's alone, is what moved an end: both are refined
             q = _moved(q, "imperfection", check_strain)
@@ -483,6 +483,17 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
                    + "); D* by settings: "
                    + "; ".join(f"{_describe(lv.protocol)}: " + (f"{lv.dstar:.6g}" if lv.unclean is None else "no clean switch")
                                for lv in levels))
+
+
+def _floor_note(known: Dict[str, Dict[float, dict]]) -> str:
+    """Where the Newton check's runs met the round-off of LAMMPS's forces (their equilibria were
+    accepted there, above the tolerance asked for), that check tightened less than ten times."""
+    floored = [D for D, r in known.get("newton", {}).items() if (r.get("diagnostics") or {}).get("floored")]
+    if not floored:
+        return ""
+    return ("; at the Newton check's tolerance LAMMPS's forces reached their round-off at "
+            + ", ".join(f"D = {D:.6g}" for D in sorted(floored))
+            + " (equilibria accepted there: that check tightened Newton only down to the round-off)")
 
 
 def _describe(p: Protocol) -> str:
