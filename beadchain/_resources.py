@@ -46,7 +46,7 @@ def data_json(name: str, default=None):
 
 def cache_dir() -> Path:
     """The run and approach cache: $BEADCHAIN_CACHE, else ~/.cache/beadchain."""
-    return Path(os.environ.get("BEADCHAIN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "beadchain"))
+    return Path(os.path.expanduser(os.environ.get("BEADCHAIN_CACHE") or os.path.join("~", ".cache", "beadchain")))
 
 
 # the modules that decide what a run gives: the model's constants, the numerics, the input

@@ -10,6 +10,7 @@ range, without a traceback, and the exit code is 2.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -17,7 +18,7 @@ import click
 
 from ._version import __version__
 from .model import theory
-from .errors import BeadchainError
+from .errors import BeadchainError, ParameterError
 from .model.scene import PROTOCOLS, Protocol, Scene
 from .search.start import FAST_BANDS, first_settings
 
@@ -117,6 +118,9 @@ class _Main(click.Group):
     def main(self, *args, standalone_mode: bool = True, **kw):
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kw)
+        from .interrupts import terminate_as_interrupt
+
+        terminate_as_interrupt()  # SIGTERM cleans up as Ctrl-C does (workers, temporary folders)
         try:
             code = super().main(*args, standalone_mode=False, **kw)
         except click.UsageError as exc:  # a bad flag or value: one line, naming it
@@ -171,16 +175,27 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
     try:
         scene = build_scene(kw)
         if write_dir is not None:
+            if dump_path or as_json:
+                raise ParameterError("write_input", write_dir, "writes the input files and runs nothing: "
+                                     f"{'--dump' if dump_path else '--json'} does not apply to it (drop one)")
             if scene.protocol.protocol != "dynamic":
                 click.echo("note: a plain lmp input cannot express the continuation (Newton steps, Hessians and "
                            "stability checks run in Python on LAMMPS forces); writing the dynamic protocol's input",
                            err=True)
                 scene = scene.with_protocol(protocol="dynamic")
+            import shlex
+
+            from .files import output, write_text
+
+            try:
+                Path(write_dir).mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ParameterError("write_input", write_dir, f"cannot be made a folder ({exc.strerror})") from None
+            howto = output(Path(write_dir) / "HOWTO.txt", "write_input",
+                           ours=lambda p: p.read_bytes()[:40].startswith(b"Run with a plain LAMMPS"), what="HOWTO.txt")
             paths = write_inputs(scene, write_dir, standalone=True)
-            how = f"cd {write_dir} && lmp -in {paths['input'].name}\n"
-            (Path(write_dir) / "HOWTO.txt").write_text(
-                "Run with a plain LAMMPS binary (packages MOLECULE and GRANULAR): " + how
-            )
+            how = f"cd {shlex.quote(str(write_dir))} && lmp -in {shlex.quote(paths['input'].name)}\n"
+            write_text(howto, "write_input", "Run with a plain LAMMPS binary (packages MOLECULE and GRANULAR): " + how)
             click.echo(f"wrote {', '.join(str(p) for k, p in paths.items() if k != 'series')}")
             click.echo(f"run it with: {how}", nl=False)
             return
@@ -260,6 +275,8 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
         if by_regime:
             scene = scene.replace(protocol=first_settings(scene.t, scene.T, scene.N, scene.protocol))
         workers = cap_workers(workers, note=lambda m: click.echo(m, err=True))
+        if no_cache and cache_path:
+            raise ParameterError("cache", cache_path, "and --no-cache contradict each other: give one")
         cache = None if no_cache else (cache_path or default_cache_path())
 
         def progress(info):
@@ -336,7 +353,13 @@ def sweep_cmd(Ns, pairs_file, grid, max_sum, db_path, workers, scheduler, tol, E
             raise BeadchainError("give exactly one of --pairs FILE.csv or --grid t=..,T=..")
         pairs = read_pairs(pairs_file) if pairs_file else parse_grid(grid, max_sum)
         if max_sum is not None:
+            if not (math.isfinite(max_sum) and max_sum > 0):
+                raise ParameterError("max_sum", max_sum, "must be a positive number (the largest t + T swept)")
             pairs = [p for p in pairs if p[0] + p[1] < max_sum]
+        if not pairs:
+            raise ParameterError("grid" if grid else "pairs", grid or pairs_file,
+                                 "gives no pair with t < T" + (f" and t + T < {max_sum:g}" if max_sum is not None else "")
+                                 + ": nothing to sweep")
         proto = Protocol(protocol=protocol, rate_factor=Protocol.rate_factor if rate_factor is None else rate_factor)
         cache = cache_path or str(Path(db_path).with_suffix(".runs.jsonl"))
         tasks = make_tasks(pairs, Ns, tol, proto, Ec, cache, first_rate_by_regime=rate_factor is None)

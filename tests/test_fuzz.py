@@ -125,3 +125,97 @@ def test_dstar_flags_are_checked_before_any_run(deadline, tmp_path_factory, tol,
     result = _invoke(deadline, _with_flags(args, (("--guess", guess), ("--spread", spread), ("--workers", workers))))
     _check(result)
     assert result.exit_code == 2  # refused, or the stand-in's one-line error
+
+
+# ---------------------------------------------------------------- writers and readers (beadchain.files)
+KINDS = ("missing", "regular", "empty", "symlink", "dangling", "fifo", "device", "folder", "long", "unicode")
+
+
+def _make(tmp, kind: str, content: bytes):
+    import os
+
+    base = tmp / ("é-ü" if kind == "unicode" else "x" * (240 if kind == "long" else 1))
+    if kind in ("regular", "unicode", "long"):
+        try:
+            base.write_bytes(content)
+        except OSError:  # a name too long for this file system: the writer must refuse it too
+            pass
+    elif kind == "empty":
+        base.write_bytes(b"")
+    elif kind == "symlink":
+        (tmp / "target").write_bytes(content)
+        base.symlink_to(tmp / "target")
+    elif kind == "dangling":
+        base.symlink_to(tmp / "nowhere")
+    elif kind == "fifo":
+        os.mkfifo(base)
+    elif kind == "device":
+        return "/dev/null"
+    elif kind == "folder":
+        base.mkdir()
+    return base
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(KINDS), content=st.binary(max_size=64), new=st.binary(max_size=64))
+def test_writers_write_regular_files_whole_or_refuse(tmp_path_factory, deadline, kind, content, new):
+    import os
+
+    from beadchain import files
+
+    tmp = tmp_path_factory.mktemp("w")
+    path = _make(tmp, kind, content)
+    before = {p: (p.read_bytes() if p.is_file() and not p.is_symlink() else None) for p in tmp.iterdir()}
+    deadline(30)
+    try:
+        target = files.output(path, "out")
+    except bc.ParameterError as exc:
+        assert exc.name == "out"
+        after = {p: (p.read_bytes() if p.is_file() and not p.is_symlink() else None) for p in tmp.iterdir()}
+        assert after == before  # refused: nothing touched
+        return
+    finally:
+        deadline(0)
+    assert not os.path.islink(target) and (not target.exists() or target.is_file())
+    with files.atomic(target, "out", "wb") as fh:
+        fh.write(new)
+    assert target.read_bytes() == new
+    assert [p.name for p in tmp.iterdir() if p.name.endswith(".part")] == []  # no temporary left
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(KINDS), content=st.one_of(st.binary(max_size=200), st.text(max_size=200).map(str.encode),
+                                                      st.sampled_from([b"t,T\n0.02,0.03\n", b"\xef\xbb\xbft,T\n0.02,0.03\n",
+                                                                       b'{"key": "k", "result": {"outcome": "thick"}}\n',
+                                                                       b"SQLite format 3\x00", b"ITEM: TIMESTEP\n0\n"])))
+def test_readers_read_or_refuse_any_file(tmp_path_factory, deadline, kind, content):
+    from beadchain.analysis.trajectory import Trajectory
+    from beadchain.search.runcache import RunCache
+    from beadchain.study.sweep import check_database, read_pairs
+
+    tmp = tmp_path_factory.mktemp("r")
+    path = _make(tmp, kind, content)
+    for read in (read_pairs, RunCache, check_database, Trajectory):
+        deadline(30)  # a FIFO or a device must be refused, never read until the alarm
+        try:
+            read(path)
+        except BeadchainError:
+            pass
+        finally:
+            deadline(0)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(KINDS), content=st.binary(max_size=64))
+def test_a_database_path_is_a_regular_file_or_refused(tmp_path_factory, kind, content):
+    import os
+
+    from beadchain.study.sweep import check_database
+
+    tmp = tmp_path_factory.mktemp("d")
+    path = _make(tmp, kind, content)
+    try:
+        check_database(path)
+    except BeadchainError:
+        return
+    assert not os.path.islink(path) and (not os.path.exists(path) or os.path.isfile(path))

@@ -66,14 +66,15 @@ def test_an_old_database_gains_the_final_protocol_column(tmp_path):
     old = [c for c in COLUMNS if c != "final_protocol"]
     conn = sqlite3.connect(db)
     conn.execute(f"CREATE TABLE results ({', '.join(c + (' TEXT PRIMARY KEY' if c == 'task_key' else '') for c in old)})")
-    conn.execute("INSERT INTO results (task_key, t_thin, t_thick, N, status) VALUES ('k', 0.02, 0.03, 2, 'ok')")
+    conn.execute("INSERT INTO results (task_key, t_thin, t_thick, N, status, dstar, err) "
+                 "VALUES ('k', 0.02, 0.03, 2, 'ok', 0.06, 1e-4)")
     conn.commit()
     conn.close()
     rows = read_rows(db)
     assert rows[0]["final_protocol"] is None and rows[0]["t"] == 0.02
     conn = connect(db)
     assert write_row(conn, dict(task_key="k2", t=0.02, T=0.04, N=2, Ec=1e4, tol=1e-4, protocol="{}", status="ok",
-                                final_protocol='{"rate_factor": 0.02}'))
+                                dstar=0.07, err=1e-4, final_protocol='{"rate_factor": 0.02}'))
     assert {r["task_key"]: r["final_protocol"] for r in read_rows(db)}["k2"] == '{"rate_factor": 0.02}'
 
 

@@ -20,6 +20,8 @@ COLORS = {"thin": "tab:blue", "thick": "tab:red"}
 
 
 def trajectory_figures(traj, out: Path, animation: bool = True) -> dict:
+    from . import style
+
     plt = _plt()
     out.mkdir(parents=True, exist_ok=True)
     d = traj.derive()
@@ -49,8 +51,7 @@ def trajectory_figures(traj, out: Path, animation: bool = True) -> dict:
     axes[0].set_ylabel("y / L")
     fig.suptitle(f"t={traj.scene.t}, T={traj.scene.T}, N={traj.scene.N}, D={traj.scene.D}: {d['outcome']}", fontsize=10)
     fig.tight_layout()
-    paths["shapes"] = out / "shapes.png"
-    fig.savefig(paths["shapes"], dpi=130)
+    paths["shapes"] = style.savefig(fig, out / "shapes.png", dpi=130)
     plt.close(fig)
     # ---- centre nodes and mean deflections against strain
     xc_thin, xc_thick = traj.centre_x()
@@ -69,8 +70,7 @@ def trajectory_figures(traj, out: Path, animation: bool = True) -> dict:
     a1.set_ylabel("x / L")
     a2.set_ylabel("x - x_clamp / L")
     fig.tight_layout()
-    paths["centre_nodes"] = out / "centre_nodes.png"
-    fig.savefig(paths["centre_nodes"], dpi=130)
+    paths["centre_nodes"] = style.savefig(fig, out / "centre_nodes.png", dpi=130)
     plt.close(fig)
     if animation:
         paths.update(animate(traj, out))
@@ -106,14 +106,24 @@ def animate(traj, out: Path, max_frames: int = 120) -> dict:
         title.set_text(rf"$\varepsilon$ = {traj.eps[k]:.4f}")
         return list(lines.values()) + [title]
 
+    from ..files import output, staged
+
     anim = animation.FuncAnimation(fig, frame, frames=idx, blit=False)
-    paths = {"gif": out / "animation.gif"}
-    anim.save(paths["gif"], writer=animation.PillowWriter(fps=15))
+    paths = {"gif": output(out / "animation.gif", "out", ours=style._is_figure, what="animation")}
+    with staged(paths["gif"], "out") as tmp:
+        anim.save(tmp, writer=animation.PillowWriter(fps=15))
     if shutil.which("ffmpeg"):
-        paths["mp4"] = out / "animation.mp4"
-        anim.save(paths["mp4"], writer=animation.FFMpegWriter(fps=15))
+        paths["mp4"] = output(out / "animation.mp4", "out", ours=_is_mp4, what="animation")
+        with staged(paths["mp4"], "out") as tmp:
+            anim.save(tmp, writer=animation.FFMpegWriter(fps=15))
     plt.close(fig)
     return paths
+
+
+def _is_mp4(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        head = fh.read(12)
+    return head == b"" or head[4:8] == b"ftyp"
 
 
 def pitchfork_figure(trajs, labels, out: Path) -> Path:
@@ -127,8 +137,10 @@ def pitchfork_figure(trajs, labels, out: Path) -> Path:
     ax.set_ylabel("<x> = (x_1 + x_2)/2")
     ax.legend(fontsize=8)
     fig.tight_layout()
+    from . import style
+
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=130)
+    style.savefig(fig, out, dpi=130)
     plt.close(fig)
     return out
 

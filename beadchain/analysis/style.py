@@ -39,7 +39,25 @@ def save(fig, out: Path, stem: str, dpi: int = 150) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
     for ext in ("png", "pdf"):
-        path = out / f"{stem}.{ext}"
-        fig.savefig(path, dpi=dpi)
+        path = savefig(fig, out / f"{stem}.{ext}", dpi=dpi)
         paths[path.name] = path
     return paths
+
+
+def savefig(fig, path, name: str = "out", **kw) -> Path:
+    """``fig`` written to ``path`` through :mod:`beadchain.files` (never through a symlink, never
+    over a file that is not a figure, nothing partial left); returns the path."""
+    from ..files import atomic, output
+
+    target = output(path, name, ours=_is_figure, what="figure")
+    fmt = target.suffix.lstrip(".").lower() or "png"
+    with atomic(target, name, "wb") as fh:
+        fig.savefig(fh, format=fmt, **kw)
+    return target
+
+
+def _is_figure(path: Path) -> bool:
+    """A PNG, PDF or GIF file (or an empty one): a figure to replace, not someone's other file."""
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+    return head == b"" or head.startswith((b"\x89PNG", b"%PDF", b"GIF8"))

@@ -32,13 +32,18 @@ PANDEY = 6.73  # Pandey et al. 2014: eps = 6.73 tau^2, asymmetric snapping of a 
 
 def read_sidecar(path: Path) -> dict:
     """The JSON file ``<dump>.json`` written beside a dump by ``beadchain run --dump``."""
+    from ..errors import ParameterError
+    from ..files import read_text
+
     side = Path(str(path) + ".json")
-    try:
-        meta = json.loads(side.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not side.exists():
         raise DumpError(f"{side} not found; inspect needs the .json file that `beadchain run --dump` writes "
-                        "beside the dump") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+                        "beside the dump")
+    try:
+        meta = json.loads(read_text(side, "sidecar"))
+    except ParameterError as exc:
+        raise DumpError(f"the sidecar {side}: {exc}") from None
+    except ValueError as exc:
         raise DumpError(f"the sidecar {side} is not readable JSON ({type(exc).__name__})") from None
     if not isinstance(meta, dict):
         raise DumpError(f"the sidecar {side} is not a beadchain run description")
@@ -121,7 +126,13 @@ class Trajectory:
     eps: np.ndarray
 
     def __init__(self, path, meta: Optional[dict] = None):
+        from ..errors import ParameterError
+        from ..files import check_regular
+
+        if not isinstance(path, (str, Path)) or not str(path):
+            raise ParameterError("path", path, "must be the path of a dump written by `beadchain run --dump`")
         self.path = Path(path)
+        check_regular(self.path, "path")  # (a FIFO would hang the scan, a device never end it)
         info = scan_dump(self.path)  # a complete dump, or DumpError before anything is read
         if meta is None:
             meta = read_sidecar(self.path)
@@ -134,6 +145,9 @@ class Trajectory:
             raise DumpError(f"the sidecar of {self.path} is not a beadchain run description ({exc})") from None
         check_sidecar(self.path, meta, info)
         self.positions, steps, _ = load_positions(self.path)
+        if not np.all(np.isfinite(self.positions)):
+            raise DumpError(f"{self.path} holds coordinates that are not finite numbers (NaN or inf): "
+                            "no outcome can be derived from it")
         self.eps = strain_of_steps(meta, np.asarray(steps, dtype=float))
 
     # -------------------------------------------------------------- geometry

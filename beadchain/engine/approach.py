@@ -123,6 +123,11 @@ _memo: dict = {}
 NO_DISK = "BEADCHAIN_NO_DISK_CACHE"  # set (to 1) by disk_cache(False); inherited by worker processes
 
 
+def no_disk() -> bool:
+    """BEADCHAIN_NO_DISK_CACHE set to a true value (1, yes, true, on); 0, no, false, off and empty are not."""
+    return os.environ.get(NO_DISK, "").strip().lower() not in ("", "0", "no", "false", "off")
+
+
 @contextlib.contextmanager
 def disk_cache(enabled: bool = True):
     """Within this block, with enabled=False, approach paths are neither read from nor written
@@ -233,7 +238,7 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
     """The approach path of ``scene``'s beams, from memory, the disk cache or a run.  A run goes
     until beams EXTEND x ``need`` apart would touch (STOP_FACTOR x (t + T) without ``need``);
     a saved path that stopped short of ``need`` is run again that far."""
-    use_disk = use_disk and not os.environ.get(NO_DISK)
+    use_disk = use_disk and not no_disk()
     ap = _saved(scene, use_disk, need)
     if ap is not None:
         return ap
@@ -249,6 +254,7 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
         ap = compute_approach(scene, reach)
     _memo[k] = ap
     if use_disk:
+        tmp = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
@@ -257,6 +263,9 @@ def get_approach(scene: Scene, use_disk: bool = True, need: Optional[float] = No
             os.replace(tmp, path)  # atomic: a concurrent reader sees the old or the new file
         except OSError:
             pass  # a cache that cannot be written only costs the next search this run again
+        finally:
+            if tmp is not None and os.path.lexists(tmp):
+                os.unlink(tmp)  # (a full disk: no partial file left behind)
     return ap
 
 

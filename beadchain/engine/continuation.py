@@ -419,8 +419,10 @@ class ApproachPath:
 
         self._overlap = overlap_distance
         self.scene, self.num, self.s = scene, num, s
-        self.tmp = tempfile.TemporaryDirectory(prefix="beadchain-path-")
-        self.ff = LammpsForceField(scene, Path(self.tmp.name), num, D=FAR)
+        # the input files are read once, as LAMMPS starts: the folder goes at once (a path is kept
+        # per process for its lifetime, and a pool's worker ends without running finalizers)
+        with tempfile.TemporaryDirectory(prefix="beadchain-path-") as tmp:
+            self.ff = LammpsForceField(scene, Path(tmp), num, D=FAR)
         self.solver = Solver(self.ff, s)
         n = self.ff.n // 2
         self.thin_dofs = np.arange(n)

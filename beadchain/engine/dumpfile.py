@@ -8,9 +8,14 @@ other: a dump and a sidecar that do not belong together are refused, never read.
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import math
 from pathlib import Path
 
 from ..errors import BeadchainError
+
+SIDECAR_KEYS = ("scene", "n_atoms", "n_frames", "last_step", "box", "sha256")
 
 
 class DumpError(BeadchainError, ValueError):
@@ -77,19 +82,37 @@ def _int(line: str, path: Path, frame: int, what: str) -> int:
         raise DumpError(f"{path}: frame {frame + 1} is cut or malformed ({what} {line.strip()[:30]!r})") from None
 
 
+def digest(path, meta: dict) -> str:
+    """SHA-256 of a dump's bytes and of its sidecar's content (all but this digest): an edit of
+    either (a scene's D or t, a frame) no longer matches."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    h.update(json.dumps({k: v for k, v in meta.items() if k != "sha256"}, sort_keys=True).encode())
+    return h.hexdigest()
+
+
 def check_sidecar(path, meta: dict, info: dict) -> None:
-    """Raise DumpError unless the sidecar ``meta`` describes the dump whose scan is ``info``."""
+    """Raise DumpError unless the sidecar ``meta`` describes the dump whose scan is ``info``: every
+    key it must hold present, atoms, frames, last step and box equal, and its digest that of both
+    files as written (an edited scene, a frame rewritten)."""
+    missing = [k for k in SIDECAR_KEYS if k not in meta]
+    if missing:
+        raise DumpError(f"{path}: its sidecar lacks {', '.join(missing)}: not a sidecar this version wrote "
+                        "(rerun `beadchain run --dump`)")
     expected_atoms = 2 * (int(meta["scene"]["N"]) + 3)
     if info["n_atoms"] != expected_atoms:
         raise DumpError(f"{path}: {info['n_atoms']} atoms, but its sidecar's scene (N = {meta['scene']['N']}) has "
                         f"{expected_atoms}: the sidecar belongs to another run")
     for key in ("n_atoms", "n_frames", "last_step"):
-        if key in meta and meta[key] != info[key]:
+        if meta[key] != info[key]:
             raise DumpError(f"{path}: {key} = {info[key]}, its sidecar says {meta[key]}: the two files do not belong "
                             "together (a stale sidecar, or a dump cut or rewritten after the run)")
-    if "box" in meta and meta["box"] is not None:
-        import math
-
+    if meta["box"] is not None:
         if not all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
                    for ra, rb in zip(meta["box"], info["box"]) for a, b in zip(ra, rb)):
             raise DumpError(f"{path}: its box differs from the sidecar's: the two files do not belong together")
+    if meta["sha256"] != digest(path, meta):
+        raise DumpError(f"{path}: the dump or its sidecar was changed after the run (their digest differs): "
+                        "the outcome would be derived from a scene the run did not have")

@@ -319,7 +319,23 @@ def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | Non
     else:
         names = {key: str(path.resolve()) for key, path in paths.items()}
     texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics, start=start)
+    if standalone:
+        # a user's folder: never through a symlink, never over a file that is not ours, each file
+        # complete or not there (beadchain.files)
+        from ..files import output, write_text
+
+        targets = {key: output(paths[key], "write_input", ours=_ours, what="LAMMPS input file") for key in texts}
+        for key, text in texts.items():
+            write_text(targets[key], "write_input", text)
+        return paths
     for key, text in texts.items():
         paths[key].write_text(text)
     return paths
+
+
+def _ours(path: Path) -> bool:
+    """A file this package wrote into a --write-input folder (its first line names beadchain)."""
+    with open(path, "rb") as fh:
+        head = fh.read(200)
+    return head == b"" or b"beadchain" in head.split(b"\n")[0]
 

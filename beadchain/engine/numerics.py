@@ -72,6 +72,7 @@ MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters
 # wall seconds per MD step, c0 + c1 * atoms, measured on one core here (N = 2: 10 atoms,
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
 COST_PER_STEP = (0.8e-6, 0.075e-6)
+RATE_FACTOR_MAX = 1.0  # the fastest loading accepted, in rate_factor units
 QS_CHECK_STRAIN_MAX = 2.5e-4  # quasi-static: check_strain at most this x xi_N (t + T)^2 (largest step 0.1 x that)
 
 
@@ -129,6 +130,14 @@ def resolve(scene: Scene) -> Numerics:
 
     rate = p.rate if p.rate is not None else p.rate_factor * rate_unit(t, N)
     approach_rate = rate if p.approach_rate_factor is None else p.approach_rate_factor * rate_unit(t, N)
+    fastest = RATE_FACTOR_MAX * rate_unit(t, N)
+    for name, value, r in (("rate", p.rate, rate), ("rate_factor", p.rate_factor, rate),
+                           ("approach_rate_factor", p.approach_rate_factor, approach_rate)):
+        if value is not None and p.protocol == "dynamic" and not r <= fastest * (1 + 1e-12):
+            raise ParameterError(name, value, f"too fast for this scene: the strain rate may be at most {fastest:.3g} "
+                                 f"(rate_factor {RATE_FACTOR_MAX:g}: the thin beam's buckling strain per radian of its "
+                                 "slowest oscillation); faster, the loading is nowhere near the quasi-static one of "
+                                 "MODEL.md")
     gamma = p.gamma if p.gamma is not None else 2.0 * p.damping_ratio * omega1
     coast = (None,) * 4
     if p.protocol == "dynamic" and p.coast_rate_factor is not None:
@@ -158,6 +167,9 @@ def resolve(scene: Scene) -> Numerics:
             raise ParameterError("check_strain", check_strain, f"quasi-static: must be at most {QS_CHECK_STRAIN_MAX:g} x "
                                  f"xi_N (t + T)^2 = {QS_CHECK_STRAIN_MAX * qs_scale:.3g} (the strain to which "
                                  "events are located; the largest step is 400 x it)")
+        if p.protocol == "dynamic" and not check_strain <= eb_thin / 10.0:
+            raise ParameterError("check_strain", check_strain, f"dynamic: must be at most eps_b(t) / 10 = {eb_thin / 10:.3g} "
+                                 "(the strain between the run's checks of its outcome)")
     else:
         check_strain = QS_CHECK_STRAIN * qs_scale if p.protocol == "quasistatic" else eb_thin / 200.0
     # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
@@ -168,6 +180,11 @@ def resolve(scene: Scene) -> Numerics:
     check_every, check_every_after = checks(approach_rate), checks(rate)
     steps_needed = eps_max / (min(rate, approach_rate) * dt)
     if not steps_needed <= MAX_RUN_STEPS:
+        if limit == "damping":  # the timestep is the damping's: it is the damping that is too strong
+            name, value = ("gamma", p.gamma) if p.gamma is not None else ("damping_ratio", p.damping_ratio)
+            raise ParameterError(name, value, f"too strong: its timestep dt = {dt:.3g} would take {steps_needed:.3g} "
+                                              f"MD steps to reach eps_max = {eps_max:.3g} (at most {MAX_RUN_STEPS:.0e}); "
+                                              "lower it")
         name, value = ("rate", p.rate) if p.rate is not None else ("rate_factor", p.rate_factor)
         raise ParameterError(name, value, f"too slow: reaching eps_max = {eps_max:.3g} would take {steps_needed:.3g} "
                                           f"MD steps of dt = {dt:.3g} (at most {MAX_RUN_STEPS:.0e}); raise it")

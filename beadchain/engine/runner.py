@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -36,23 +35,73 @@ ProgressFn = Callable[[dict], None]
 DUMP_NAME = "traj.lammpstrj"
 
 
+def _check_run_folder(folder: Path, name: str) -> None:
+    """The folder a run's input files go to: its path is written into the LAMMPS input, which
+    the lammps module reads as ASCII (another character fails inside LAMMPS, far from its cause)."""
+    text = str(folder)
+    if not text.isascii():
+        raise ParameterError(name, text, "must be a plain ASCII path: it is written into the LAMMPS input, and the "
+                             "lammps module fails on other characters" + ("; set TMPDIR to another folder"
+                                                                          if name == "TMPDIR" else ""))
+
+
+DUMP_KEYS = ("path", "every")
+
+
+def check_dump_spec(dump) -> Optional[dict]:
+    """A run's ``dump`` argument: None, or {"path": file, "every": MD steps between frames (an
+    integer >= 1, dynamic runs; optional)}; anything else is refused, never written into an input."""
+    if dump is None:
+        return None
+    if not isinstance(dump, dict) or "path" not in dump:
+        raise ParameterError("dump", dump, 'must be None or a dict {"path": FILE, "every": STEPS (optional)}')
+    extra = [k for k in dump if k not in DUMP_KEYS]
+    if extra:
+        raise ParameterError("dump", dump, f"unknown key(s) {', '.join(map(repr, extra))}; the keys are "
+                             f"{', '.join(DUMP_KEYS)}")
+    if not isinstance(dump["path"], (str, os.PathLike)) or not str(dump["path"]):
+        raise ParameterError("dump", dump["path"], "its path must be a file path")
+    every = dump.get("every")
+    if every is not None and (isinstance(every, bool) or not isinstance(every, int) or not 1 <= every <= 10**9):
+        raise ParameterError("dump", every, "its every must be an integer in [1, 1e9] (MD steps between frames)")
+    return dict(dump)
+
+
+def _is_dump(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        return fh.read(14) in (b"ITEM: TIMESTEP", b"")
+
+
+def _is_sidecar(path: Path) -> bool:
+    from ..files import read_text
+
+    try:
+        meta = json.loads(read_text(path, "dump", limit=1 << 26))
+    except (ParameterError, ValueError):
+        return False
+    return isinstance(meta, dict) and "scene" in meta and "n_frames" in meta
+
+
 def check_output_path(path, name: str) -> Path:
-    """A file the user wants written: its folder must exist and be writable, checked before any run."""
-    target = Path(path).expanduser().absolute()
-    if target.is_dir():
-        raise ParameterError(name, str(path), "is a folder; give a file name")
-    if not target.parent.is_dir():
-        raise ParameterError(name, str(path), f"its folder {target.parent} does not exist")
-    if not os.access(target.parent, os.W_OK):
-        raise ParameterError(name, str(path), f"its folder {target.parent} is not writable")
+    """A file the user wants written, checked before any run (:func:`beadchain.files.output`):
+    a dump's sidecar ``PATH.json`` is checked with it, and either, where it exists, must be ours."""
+    from ..files import output
+
+    if name != "dump":
+        return output(path, name)
+    target = output(path, name, ours=_is_dump, what="trajectory (LAMMPS dump)")
+    output(str(target) + ".json", name, ours=_is_sidecar, what="trajectory sidecar (PATH.json)")
     return target
 
 
 def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, record: StrainRecord):
-    """Move a finished trajectory to ``target`` and write its sidecar ``target.json``: the scene,
+    """Put a finished trajectory at ``target`` and its sidecar at ``target.json``: the scene,
     the numerics, and what the dump must hold (atoms, frames, last step), which
-    :class:`beadchain.analysis.trajectory.Trajectory` checks before it trusts either file."""
-    from .dumpfile import scan_dump
+    :class:`beadchain.analysis.trajectory.Trajectory` checks before it trusts either file.  Both
+    are written through temporary files in the target's folder (:func:`beadchain.files.place`);
+    the sidecar, last, also carries the dump's digest."""
+    from ..files import place, write_text
+    from .dumpfile import digest, scan_dump
 
     info = scan_dump(written)
     if record.frame_eps is None:
@@ -65,10 +114,10 @@ def publish_dump(written: Path, target: Path, scene: Scene, num: Numerics, recor
                 note="dynamic runs: strain of a frame at step s: eps = e0 + k (s - s0) with [s0, e0, k] the last "
                      "entry of `strain` with s0 <= s (the rate changes at first contact where the approach rate "
                      "differs); quasi-static runs: `frame_eps` lists every frame's strain")
-    tmp_meta = written.with_name(written.name + ".json")
-    tmp_meta.write_text(json.dumps(meta, indent=1))
-    shutil.move(str(written), str(target))
-    shutil.move(str(tmp_meta), str(target) + ".json")
+    meta["sha256"] = digest(written, meta)
+    target = check_output_path(target, "dump")  # (again: the run took a while)
+    place(written, target, "dump")
+    write_text(Path(str(target) + ".json"), "dump", json.dumps(meta, indent=1))
 
 
 class LammpsRunner:
@@ -86,10 +135,32 @@ class LammpsRunner:
         self.reuse_approach = reuse_approach
 
     def run(self, scene: Scene, dump: Optional[dict] = None) -> RunResult:
+        if not isinstance(scene, Scene):
+            raise ParameterError("scene", scene, "must be a beadchain.Scene")
+        dump = check_dump_spec(dump)
+        if self.progress is not None and not callable(self.progress):
+            raise ParameterError("progress", self.progress, "must be a callable taking one dict, or None")
         if self.workdir is not None:
-            return self._run_in(scene, Path(self.workdir), dump)
+            folder = Path(os.path.expanduser(str(self.workdir)))
+            if folder.exists() and not folder.is_dir():
+                raise ParameterError("workdir", str(self.workdir), "is a file; give a folder (it is created if missing)")
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ParameterError("workdir", str(self.workdir), f"cannot be created ({exc.strerror})") from None
+            _check_run_folder(folder, "workdir")
+            return self._run_in(scene, folder, dump)
+        _check_run_folder(Path(tempfile.gettempdir()), "TMPDIR")
         with tempfile.TemporaryDirectory(prefix="beadchain-") as tmp:
             return self._run_in(scene, Path(tmp), dump)
+
+    def _report(self, info: dict):
+        """The user's progress callback; what it raises is its own failure, not LAMMPS's."""
+        try:
+            self.progress(info)
+        except Exception as exc:
+            raise ParameterError("progress", self.progress, f"the progress callback raised {type(exc).__name__}: "
+                                 f"{exc}") from exc
 
     def _run_in(self, scene: Scene, folder: Path, dump: Optional[dict]) -> RunResult:
         num = resolve(scene)
@@ -160,7 +231,7 @@ class LammpsRunner:
         run = None
         try:
             run = ContinuationRun(scene, folder, num, dump_path=None if target is None else written,
-                                  progress=self.progress)
+                                  progress=None if self.progress is None else self._report)
             outcome, eps_c = run.run()
             series = run.series()
             if target is not None:
@@ -208,7 +279,7 @@ class LammpsRunner:
                 )
             if self.progress is not None:
                 done, total = drv.progress_steps()
-                self.progress(dict(step=done, max_steps=total, eps=obs.eps,
+                self._report(dict(step=done, max_steps=total, eps=obs.eps,
                                    phase="approach" if eps_c is None else "contact", wall_s=wall))
 
 

@@ -21,6 +21,7 @@ from ..errors import ParameterError
 PROTOCOLS = ("dynamic", "quasistatic")
 T_MIN = 1e-4  # thinnest beam (slenderness 1e4); below it runs cost beyond any budget
 N_MAX = 2000
+D_MAX = 2.0  # centre-line distance, beam lengths (the continuation's approach path runs at D = 2)
 EC_RANGE = (1.0, 1e9)  # contact modulus: softer than E is no contact; above 1e9 the timestep vanishes
 PUSH_MAX = 0.1  # the push deflection, in units of the beam's thickness
 RATE_FACTOR_RANGE = (1e-5, 10.0)
@@ -278,6 +279,9 @@ class Scene:
         if self.N > N_MAX:
             raise ParameterError("N", self.N, f"must be <= {N_MAX}")
         _finite("D", self.D)
+        if not self.D <= D_MAX:
+            raise ParameterError("D", self.D, f"must be <= {D_MAX:g} (beam lengths: beams further apart never touch, "
+                                 "and LAMMPS's box grows with D)")
         contact = 0.5 * (self.t + self.T)
         if not self.D > contact:
             raise ParameterError(
@@ -323,6 +327,21 @@ class Scene:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scene":
+        """The scene of :meth:`to_dict`; an unknown or missing key is a ParameterError."""
+        from dataclasses import fields
+
+        if not isinstance(d, dict):
+            raise ParameterError("scene", d, "must be a dict (Scene.to_dict())")
         d = dict(d)
         proto = d.pop("protocol", None) or {}
+        if not isinstance(proto, dict):
+            raise ParameterError("protocol", proto, "must be a dict (Protocol fields)")
+        for name, have, known in (("scene", d, cls), ("protocol", proto, Protocol)):
+            names = {f.name for f in fields(known)} - ({"protocol"} if known is cls else set())
+            extra = sorted(set(have) - names)
+            if extra:
+                raise ParameterError(name, extra, f"unknown key(s); the keys are {', '.join(sorted(names))}")
+        missing = [k for k in ("t", "T", "N", "D") if k not in d]
+        if missing:
+            raise ParameterError("scene", sorted(d), f"lacks {', '.join(missing)}")
         return cls(protocol=Protocol(**proto), **d)

@@ -212,7 +212,10 @@ def bellini_pitchfork(t: float, T: float, xi_value: float = 1.0):
     def q_of(D):
         return depressed_pq(*bellini_cubic(t, T, D, eps_on_p0(D), xi_value))[1]
 
-    grid = np.linspace(0.5 * s * (1 + 1e-9), 4.0 * s, 400)
+    # the closed form puts it at s (1/2 + sqrt(xi/2)): the scan covers twice that distance from
+    # the overlap (t+T)/2, finely spaced near it (small xi) and out to 4 s at least
+    reach = max(3.5, 4.0 * math.sqrt(xi_value / 2.0))
+    grid = 0.5 * s + s * np.geomspace(1e-9 * max(1e-3, min(1.0, xi_value)), reach, 800)
     vals = [q_of(D) for D in grid]
     for a, b, fa, fb in zip(grid, grid[1:], vals, vals[1:]):
         if fa == 0.0:
@@ -220,7 +223,7 @@ def bellini_pitchfork(t: float, T: float, xi_value: float = 1.0):
         if fa * fb < 0:
             D = scipy.optimize.brentq(q_of, a, b, xtol=1e-15 * s, rtol=1e-15)
             return float(D), float(eps_on_p0(D))
-    raise RuntimeError("no pitchfork (p = q = 0) found for D in ((t+T)/2, 4 (t+T))")
+    raise RuntimeError(f"no pitchfork (p = q = 0) found for D in ((t+T)/2, (t+T)(1/2 + {reach:.3g}))")
 
 
 def summary(N: int, t: float | None = None, T: float | None = None, xi_value: float | None = None) -> dict:

@@ -26,6 +26,10 @@ from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401 
 # eps_b itself, as the thick beam buckles into the thin one in the quasi-static protocol, is not:
 # eps_b located by its own root-finding differs from theory.buckling_strain by about 1e-7)
 CLEAN_MARGIN = 1.0 + 1e-6
+# the finest tol a search accepts, per protocol: the continuation was measured converging at 1e-6
+# (benchmarks/continuation/tol_cost.md) and the issue's independent reference at 1e-7; the
+# dynamic protocol's rate refinements grow 4x in cost per level and its references stop near 1e-5
+TOL_FLOOR = {"quasistatic": 1e-7, "dynamic": 1e-6}
 
 
 def is_clean(eps_contacts, eb_thick: float) -> bool:
@@ -43,6 +47,10 @@ class Pair:
     Ec: float = 1.0e4
 
     def __post_init__(self):
+        from ..model.scene import _finite
+
+        for name in ("t", "T", "Ec"):
+            _finite(name, getattr(self, name))  # (before t + T is formed)
         Scene(t=self.t, T=self.T, N=self.N, D=self.t + self.T, Ec=self.Ec)  # validates all but D
 
     def at(self, D: float, protocol: Protocol) -> Scene:
@@ -132,7 +140,9 @@ class Evaluator:
         self.pair = pair
         self.store = store
         self.workers = workers
-        self.pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+        from ..interrupts import die_with_parent
+
+        self.pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
         self._approached: dict = {}  # approach key -> the largest D it was prepared for
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
@@ -148,12 +158,12 @@ class Evaluator:
         return D <= self._approached.get(k, -math.inf)
 
     def _run_batch(self, scenes: Sequence[Scene]) -> List[dict]:
-        from ..engine.approach import NO_DISK, key
+        from ..engine.approach import key, no_disk
 
         dicts = [s.to_dict() for s in scenes]
         if self.pool is None:
             return [_run_one(d) for d in dicts]
-        if os.environ.get(NO_DISK) or all(s.protocol.protocol == "quasistatic" for s in scenes):
+        if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
             # approach path in each worker (beadchain.engine.continuation)
             return list(self.pool.map(_run_one, dicts))
@@ -215,9 +225,15 @@ class Evaluator:
             self.runs[(s.protocol, s.D)] = r
         return out
 
-    def close(self):
-        if self.pool is not None:
-            self.pool.shutdown()
+    def close(self, interrupted: bool = False):
+        if self.pool is None:
+            return
+        if interrupted:  # the workers' runs are abandoned: stop them now, not when they finish
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                proc.terminate()
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            return
+        self.pool.shutdown()
 
 
 def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = None, workers: int = 1,
@@ -252,6 +268,11 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     pair.at(t + T, protocol)  # validates the protocol
     dmin = 0.5 * (t + T) * (1.0 + 1e-6)
     check_tol(tol, dmin)
+    floor = TOL_FLOOR[protocol.protocol]
+    if not tol >= floor:
+        raise ParameterError("tol", tol, f"must be at least {floor:g} with the {protocol.protocol} protocol: finer, its "
+                             "checks move D* by more than tol at every refinement of its settings, each refinement "
+                             "costs about four times the last, and the search would not end in useful time")
     if spread is not None and not (isinstance(spread, (int, float)) and 0 < spread < 0.5):
         raise ParameterError("spread", spread, "must be in (0, 0.5)")
     if guess is not None and not (isinstance(guess, (int, float)) and math.isfinite(guess) and dmin < guess < 1.0):
@@ -287,8 +308,10 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
     try:
         verdict = converge(search, evaluate, protocol, g, s, check_strain,
                            tol=tol, verify=verify, N=N, progress=progress)
-    finally:
-        evaluate.close()
+    except BaseException:
+        evaluate.close(interrupted=True)
+        raise
+    evaluate.close()
     final = verdict.final
     lo, hi = final.lo, final.hi
     lo_run, hi_run = evaluate.runs[(final.protocol, lo)], evaluate.runs[(final.protocol, hi)]

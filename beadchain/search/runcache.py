@@ -25,19 +25,26 @@ class RunCache:
     """
 
     def __init__(self, path: Optional[Path]):
-        self.path = Path(path) if path else None
+        from ..files import output, read_bytes
+
+        if path is not None and not isinstance(path, (str, os.PathLike)):
+            raise ParameterError("cache", path, "must be a file path (or None: runs kept in memory only)")
+        self.path = Path(os.path.expanduser(str(path))) if path else None
         self.data: Dict[str, dict] = {}
         self.skipped = 0
+        self.failed: Optional[str] = None  # why the file stopped taking runs (a full disk)
         if self.path is None:
             return
         if self.path.is_dir():
             raise ParameterError("cache", str(self.path), "is a folder; give a file path (runs.jsonl)")
-        if self.path.exists():
-            try:
-                raw = self.path.read_bytes()
-            except OSError as exc:
-                raise ParameterError("cache", str(self.path), f"cannot be read ({exc.strerror})") from None
-            for line in raw.decode("utf-8", errors="replace").splitlines():
+        if os.path.lexists(self.path):
+            output(self.path, "cache", what="run cache")  # not a symlink, a device or a FIFO
+            raw = read_bytes(self.path, "cache")
+            if raw.startswith(b"SQLite format 3\x00"):
+                raise ParameterError("cache", str(self.path), "is an SQLite database (a sweep's --db?), not a run "
+                                     "cache; give a .jsonl file of its own")
+            lines = raw.decode("utf-8", errors="replace").splitlines()
+            for line in lines:
                 try:
                     rec = json.loads(line)
                     key, result = rec["key"], rec["result"]
@@ -46,6 +53,10 @@ class RunCache:
                     self.data[key] = result
                 except (ValueError, KeyError, TypeError):
                     self.skipped += bool(line.strip())  # a line cut short by a kill, or junk: ignore it
+            if not self.data and self.skipped and not any(line.startswith('{"key"') for line in lines):
+                # nothing of ours in it: another program's file (a pairs CSV, a log), not to append to
+                raise ParameterError("cache", str(self.path), f"holds {self.skipped} lines and no beadchain run: not "
+                                     "a run cache; give a file of its own (it is created)")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with open(self.path, "ab"):
@@ -65,17 +76,29 @@ class RunCache:
     def put(self, scene: Scene, result: dict):
         k = self.key(scene)
         self.data[k] = result
-        if self.path:
-            with open(self.path, "a+b") as fh:
-                fh.seek(0, os.SEEK_END)
-                lead = b""
-                if fh.tell() > 0:  # a record cut without its newline: start this one on a new line
-                    fh.seek(-1, os.SEEK_END)
-                    lead = b"" if fh.read(1) == b"\n" else b"\n"
-                fh.seek(0, os.SEEK_END)
-                fh.write(lead + (json.dumps({"key": k, "result": result}) + "\n").encode())
-                fh.flush()
-                os.fsync(fh.fileno())
+        if self.path and not self.failed:
+            try:
+                self._append(k, result)
+            except OSError as exc:
+                # the run is kept (in memory, for this search); only its reuse by a later one is lost
+                import sys
+
+                self.failed = str(exc.strerror or exc)
+                why = "the disk is full" if exc.errno == 28 else f"it cannot be written ({self.failed})"
+                print(f"warning: the run cache {self.path} stops here: {why}; runs from now on are kept in memory "
+                      "only (a repeated search runs them again)", file=sys.stderr)
+
+    def _append(self, k: str, result: dict):
+        with open(self.path, "a+b") as fh:
+            fh.seek(0, os.SEEK_END)
+            lead = b""
+            if fh.tell() > 0:  # a record cut without its newline: start this one on a new line
+                fh.seek(-1, os.SEEK_END)
+                lead = b"" if fh.read(1) == b"\n" else b"\n"
+            fh.seek(0, os.SEEK_END)
+            fh.write(lead + (json.dumps({"key": k, "result": result}) + "\n").encode())
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def default_cache_path() -> Path:

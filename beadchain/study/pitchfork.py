@@ -34,6 +34,13 @@ def pitchfork(scene: Scene, out: Path, delta: float = 0.01, dstar: Optional[floa
 
     if not (isinstance(delta, (int, float)) and 0 < delta < 0.5):
         raise ParameterError("delta", delta, "must be in (0, 0.5)")
+    if dstar is not None:
+        import math
+
+        if isinstance(dstar, bool) or not isinstance(dstar, (int, float)) or not math.isfinite(dstar):
+            raise ParameterError("dstar", dstar, "must be a finite number (a distance D)")
+        for sign in (-1, 1):  # both runs' D must be valid scenes, checked before any folder or run
+            scene.replace(D=dstar * (1 + sign * delta))
     if dstar is None:
         dstar = find_dstar(Pair(scene.t, scene.T, scene.N, scene.Ec), tol=tol, protocol=scene.protocol,
                            cache=cache or default_cache_path()).dstar

@@ -67,19 +67,24 @@ def check_database(path) -> None:
     from pathlib import Path
 
     path = Path(path)
+    if path.is_symlink():
+        raise ParameterError("db", str(path), "is a symbolic link; give the database file itself")
     if path.is_dir():
         raise ParameterError("db", str(path), "is a folder; give a database file")
     if not path.exists():
         if not path.parent.exists() or not os.access(path.parent if str(path.parent) else ".", os.W_OK):
             raise ParameterError("db", str(path), "cannot be created: its folder does not exist or is not writable")
         return
+    from ..files import check_regular
+
+    check_regular(path, "db", limit=1 << 40)  # (a FIFO or a device is refused, never opened by SQLite)
     if path.stat().st_size == 0:
         return
     with open(path, "rb") as fh:
         if fh.read(16) != b"SQLite format 3\x00":
             raise ParameterError("db", str(path), "is not an SQLite database")
     try:
-        conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        conn = _read_only(path)
         try:
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
             if tables and "results" not in tables:
@@ -93,6 +98,14 @@ def check_database(path) -> None:
             conn.close()
     except sqlite3.Error as exc:
         raise _sqlite_error(path, exc) from None
+
+
+def _read_only(path) -> sqlite3.Connection:
+    """An SQLite connection that cannot write: the path quoted into its ``file:`` URI (a ``#`` or
+    ``?`` in a name would otherwise cut it and open another file)."""
+    from urllib.parse import quote
+
+    return sqlite3.connect(f"file:{quote(os.path.abspath(str(path)))}?mode=ro", uri=True)
 
 
 def connect(path, timeout: float = 120.0) -> sqlite3.Connection:
@@ -153,21 +166,62 @@ def write_row(conn: sqlite3.Connection, row: dict) -> bool:
 
 
 def read_rows(path) -> List[dict]:
-    conn = connect(path)
+    """Every task of a sweep database, read without writing to it (a read-only file is fine; a
+    missing or empty one, or one without results yet, has no rows and stays as it is)."""
+    from pathlib import Path
+
+    check_database(path)
+    if not Path(path).exists() or Path(path).stat().st_size == 0:
+        return []
+    try:
+        conn = _read_only(path)
+        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    except sqlite3.Error as exc:
+        raise _sqlite_error(path, exc) from None
+    if "results" not in tables:
+        conn.close()
+        return []
     try:
         cur = conn.execute("SELECT * FROM results")
         names = [d[0] for d in cur.description]
         rows = [dict(zip(names, r)) for r in cur.fetchall()]
         for r in rows:
             r["t"], r["T"] = r.pop("t_thin"), r.pop("t_thick")
+            for name in ADDED_COLUMNS:  # an older database, read as it is (a sweep adds them)
+                r.setdefault(name, None)
+            _check_row(path, r)
         return rows
+    except sqlite3.Error as exc:
+        raise _sqlite_error(path, exc) from None
     finally:
         conn.close()
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_row(path, r: dict) -> None:
+    """A row as a sweep writes it: positive thicknesses t < T, an integer N >= 2, and, where it is
+    marked ok, a finite D* and err (else the database was edited or damaged: refused, not fitted)."""
+    where = f"the row N={r.get('N')!r}, t={r.get('t')!r}, T={r.get('T')!r}"
+    if not (_number(r.get("t")) and _number(r.get("T")) and 0 < r["t"] < r["T"]) or not (
+            isinstance(r.get("N"), int) and r["N"] >= 2):
+        raise ParameterError("db", str(path), f"{where} is not a pair of beams (0 < t < T, N >= 2): an edited or "
+                             "damaged database")
+    err = r.get("err")
+    if r.get("status") == "ok" and not (_number(r.get("dstar")) and r["dstar"] > 0
+                                        and (err is None or _number(err) and err >= 0)):
+        raise ParameterError("db", str(path), f"{where} is marked ok, but its dstar {r.get('dstar')!r} or err "
+                             f"{r.get('err')!r} is not a finite number: an edited or damaged database")
 
 
 # ----------------------------------------------------------------------------
 # tasks
 # ----------------------------------------------------------------------------
+
+GRID_COUNT_MAX = 1000  # values per thickness in a --grid (a million pairs at most: far beyond any sweep)
+
 
 def parse_grid(spec: str, max_sum: Optional[float] = None) -> List[tuple]:
     """'t=0.01:0.05:5,T=0.03:0.1:5' -> pairs (t, T) with t < T (and t + T < max_sum)."""
@@ -180,11 +234,18 @@ def parse_grid(spec: str, max_sum: Optional[float] = None) -> List[tuple]:
         bits = rng.split(":")
         try:
             if len(bits) == 3:
-                vals = np.linspace(float(bits[0]), float(bits[1]), int(bits[2]))
+                count = int(bits[2])
+                lo, hi = float(bits[0]), float(bits[1])
             else:
                 vals = np.array([float(b) for b in rng.split(";")])
         except ValueError:
             raise ParameterError("grid", spec, "ranges are START:STOP:COUNT (or values separated by ';')") from None
+        if len(bits) == 3:
+            if not 1 <= count <= GRID_COUNT_MAX:
+                raise ParameterError("grid", spec, f"COUNT of {name} must be in [1, {GRID_COUNT_MAX}]")
+            vals = np.linspace(lo, hi, count)
+        if not np.all(np.isfinite(vals)) or len(vals) > GRID_COUNT_MAX:
+            raise ParameterError("grid", spec, f"values of {name} must be finite numbers, at most {GRID_COUNT_MAX}")
         parts[name] = vals
     if set(parts) != {"t", "T"}:
         raise ParameterError("grid", spec, "needs both t= and T=")
@@ -196,12 +257,14 @@ def parse_grid(spec: str, max_sum: Optional[float] = None) -> List[tuple]:
 
 def read_pairs(path) -> List[tuple]:
     """(t, T) pairs from a CSV file with columns t and T; a duplicate pair is kept once."""
+    import io
+
+    from ..files import read_text
+
+    text = read_text(path, "pairs")  # a regular file, below the size limit, a byte-order mark dropped
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-    except UnicodeDecodeError:
-        raise ParameterError("pairs", str(path), "is not a UTF-8 text CSV file") from None
-    except (OSError, csv.Error) as exc:
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
         raise ParameterError("pairs", str(path), f"cannot be read as CSV ({exc})") from None
     if not rows or not {"t", "T"} <= set(rows[0]):
         raise ParameterError("pairs", str(path), "must be a CSV file with columns t and T and at least one row")
@@ -435,16 +498,26 @@ def with_lambda(row: dict) -> dict:
 def export_csv(db, path) -> int:
     """Every task of a sweep database as CSV (columns N,t,T,dstar,err first); returns the rows
     written."""
-    return write_csv(read_rows(db), path)
+    return write_csv(read_rows(db), path, inputs=[db])
 
 
-def write_csv(rows: Sequence[dict], path) -> int:
+def _is_export(path) -> bool:
+    """A CSV this package exported (its header), or an empty file."""
+    with open(path, "rb") as fh:
+        head = fh.read(len(",".join(EXPORT_COLUMNS)) + 2)
+    return head == b"" or head.decode("utf-8", "replace").startswith(",".join(EXPORT_COLUMNS[:5]))
+
+
+def write_csv(rows: Sequence[dict], path, inputs=()) -> int:
     """Rows of a sweep database (:func:`read_rows`) as CSV, sorted by N, t, T; returns the rows
     written."""
     import csv
 
+    from ..files import atomic, output
+
     rows = sorted(rows, key=lambda r: (r["N"], r["t"], r["T"]))
-    with open(path, "w", newline="") as fh:
+    target = output(path, "csv", inputs=inputs, ours=_is_export, what="CSV file")
+    with atomic(target, "csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=EXPORT_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
