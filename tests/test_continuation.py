@@ -211,3 +211,52 @@ def test_one_switch_across_dstar(N, t, T):
     assert out[0] == "thick" and out[-1] == "thin" and len(switches) == 1, list(zip(Ds.round(6), out))
     i = switches[0]
     assert Ds[i] - ref_err - 1e-4 <= ref <= Ds[i + 1] + ref_err + 1e-4
+
+
+# ---------------------------------------------------------------- the continuation's own numerics
+def test_zero_ahead_is_exact_at_a_fold_and_at_a_bifurcation():
+    from beadchain.engine.continuation import zero_ahead
+
+    eps = [0.010, 0.011, 0.0115]
+    fold = [math.sqrt(3.0 * (0.0123 - e)) for e in eps]  # lam^2 linear in eps: a fold at 0.0123
+    bif = [2.0 * (0.0123 - e) for e in eps]  # lam linear in eps: a bifurcation at 0.0123
+    assert zero_ahead(eps, fold) == pytest.approx(0.0123, abs=1e-12)
+    assert zero_ahead(eps, bif) == pytest.approx(0.0123, abs=1e-12)
+    # from two samples lam^2 is taken linear: exact at the fold, early (never late) at a bifurcation
+    assert zero_ahead(eps[1:], fold[1:]) == pytest.approx(0.0123, abs=1e-12)
+    assert eps[-1] < zero_ahead(eps[1:], bif[1:]) < 0.0123
+    assert zero_ahead(eps, [1.0, 2.0, 3.0]) is None  # rising: nothing ahead
+
+
+def test_ritz_estimate_bounds_and_tracks_the_smallest_eigenvalue():
+    import scipy.linalg
+
+    from beadchain.engine.continuation import Stiffness, ritz
+
+    rng = np.random.default_rng(3)
+    n = 60
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    V = None
+    # from a cold start, then warm along a path whose smallest eigenvalue goes to zero: the estimate
+    # is an upper bound and gains accuracy as that eigenvalue separates from the rest
+    for lam0, rel in ((1e-2, 1e-3), (1e-3, 1e-6), (1e-5, 1e-9), (1e-8, 1e-9)):
+        w = np.concatenate([[lam0], np.linspace(0.5, 3.0, n - 1)])
+        H = (Q * w) @ Q.T
+        est, V = ritz(Stiffness(0.5 * (H + H.T)), V)
+        exact = scipy.linalg.eigvalsh(H)[0]
+        assert est >= exact - 1e-12  # a Ritz value never lies below the smallest eigenvalue
+        assert est == pytest.approx(exact, rel=rel)
+
+
+def test_newton_accepts_equilibria_at_the_force_round_off_at_N128(tmp_path):
+    """At N = 128 a Newton tolerance of 1e-8 lies below the round-off of LAMMPS's forces (measured:
+    about 1.2 x it): the approach path is still built, its equilibria counted as floored."""
+    from beadchain.engine.continuation import ApproachPath, Settings
+
+    scene = bc.Scene(0.02, 0.06, 128, 2.0, protocol=bc.Protocol(protocol="quasistatic", force_tol=1e-8))
+    num = resolve(scene)
+    path = ApproachPath(scene, num, Settings.of(scene, num))
+    path.extend(0.2)
+    assert path.solver.floored > 0
+    assert path.thick_buckled and path.eps[-1] > path.eb["thick"]  # both beams followed past buckling
+    path.ff.close()

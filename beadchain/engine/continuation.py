@@ -535,8 +535,9 @@ class ApproachPath:
                 h = min(h, stop - eps0)
             new = step_along(self.solver, self.branch, h, max_h, self.s.eps_tol)
             if new is None:
-                raise SimulationError(f"the approach path of {self.scene} lost stability at eps = {eps0:.6g}, "
-                                      "before contact (a lone buckled beam should not)")
+                raise SimulationError(f"the approach path of {self.scene} could not be followed past eps = {eps0:.6g}, "
+                                      "before contact: no stable equilibrium within Newton's tolerance down to steps "
+                                      "of check_strain (a lone buckled beam has one; raise --force-tol or --fd-step)")
             self.h = new
             self._keep(self.branch.eps[-1], self.branch.q[-1])
             if self.branch.eps[-1] >= self.s.eps_max:

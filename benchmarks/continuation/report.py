@@ -2,8 +2,11 @@
 """Table and figure of regimes_qs.csv: the quasi-static default beside the dynamic converged references.
 
     python benchmarks/continuation/report.py [--csv benchmarks/continuation/regimes_qs.csv]
+    python benchmarks/continuation/report.py --from-bench benchmarks/continuation/speed/bench_dstar.csv
 
-Writes regimes_qs.md and regimes_qs.png beside the CSV.
+Writes regimes_qs.md and regimes_qs.png beside the CSV.  ``--from-bench`` first writes the CSV from
+a ``scripts/bench_dstar.py --pairs-from data/results/regimes.csv`` table (its median wall of the
+repeats, its D* and err, which every repeat shares), with the references of data/results/regimes.csv.
 """
 import argparse
 import csv
@@ -18,15 +21,20 @@ GOALS = {2: 1.0, 4: 2.0, 62: 10.0}
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--csv", default=str(HERE / "regimes_qs.csv"))
+    ap.add_argument("--from-bench", default=None, help="a bench_dstar.csv of the regime set: written into --csv first")
     args = ap.parse_args()
     path = Path(args.csv)
+    if args.from_bench:
+        from_bench(Path(args.from_bench), path)
     rows = list(csv.DictReader(open(path)))
     for r in rows:
         r["N"], r["ratio"] = int(r["N"]), float(r["ratio"])
     rows.sort(key=lambda r: (r["N"], r["ratio"], float(r["t"]) + float(r["T"])))
     ok = [r for r in rows if r["qs_dstar"]]
-    lines = [f"{len(rows)} regime pairs, {len(ok)} with a quasi-static D*; one fresh search each (default protocol, "
-             f"tol 1e-4, 2 workers, {rows[0]['cores'] if rows else '?'} cores). `ref`: the dynamic protocol's converged "
+    reps = rows[0].get("qs_repeats") if rows else None
+    lines = [f"{len(rows)} regime pairs, {len(ok)} with a quasi-static D*; "
+             + (f"median wall of {reps} fresh searches each" if reps else "one fresh search each")
+             + f" (default protocol, tol 1e-4, 2 workers, {rows[0]['cores'] if rows else '?'} cores). `ref`: the dynamic protocol's converged "
              "reference (data/results/regimes.csv). `within`: |D* - ref| <= err + ref err.", ""]
     for N in sorted({r["N"] for r in rows}):
         sub = [r for r in rows if r["N"] == N]
@@ -74,6 +82,27 @@ def main():
     fig.suptitle("quasi-static default against the dynamic converged references (red: no D* / outside)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path.with_suffix(".png"), dpi=120)
+
+
+def from_bench(bench: Path, out: Path):
+    refs = {(int(r["N"]), float(r["t"]), float(r["T"])): r for r in csv.DictReader(open(HERE.parent.parent / "data" /
+                                                                                      "results" / "regimes.csv"))}
+    fields = ["N", "t", "T", "ratio", "qs_dstar", "qs_err", "qs_status", "qs_runs", "qs_wall_s", "qs_repeats",
+              "ref_dstar", "ref_err", "diff", "within_errs", "qs_err_below_tol", "cores"]
+    rows = []
+    for b in csv.DictReader(open(bench)):
+        ref = refs[(int(b["N"]), float(b["t"]), float(b["T"]))]
+        ok = b["dstar"] not in ("", "None")
+        diff = float(b["dstar"]) - float(ref["ref_dstar"]) if ok else math.nan
+        rows.append(dict(N=b["N"], t=b["t"], T=b["T"], ratio=b["ratio"], qs_dstar=b["dstar"] if ok else "",
+                         qs_err=b["err"], qs_status=b["status"], qs_runs=b["runs"], qs_wall_s=b["wall_s"],
+                         qs_repeats=b["repeats"], ref_dstar=ref["ref_dstar"], ref_err=ref["ref_err"], diff=diff,
+                         within_errs=ok and abs(diff) <= float(b["err"]) + float(ref["ref_err"]),
+                         qs_err_below_tol=ok and float(b["err"]) < 1e-4, cores=b["cores"]))
+    with open(out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
 
 
 if __name__ == "__main__":
