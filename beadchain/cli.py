@@ -185,14 +185,14 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
                 scene = scene.with_protocol(protocol="dynamic")
             import shlex
 
-            from .files import output, write_text
+            from .files import begins_with, output, write_text
 
             try:
                 Path(write_dir).mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise ParameterError("write_input", write_dir, f"cannot be made a folder ({exc.strerror})") from None
             howto = output(Path(write_dir) / "HOWTO.txt", "write_input",
-                           ours=lambda p: p.read_bytes()[:40].startswith(b"Run with a plain LAMMPS"), what="HOWTO.txt")
+                           ours=lambda p: begins_with(p, b"Run with a plain LAMMPS", empty=False), what="HOWTO.txt")
             paths = write_inputs(scene, write_dir, standalone=True)
             how = f"cd {shlex.quote(str(write_dir))} && lmp -in {shlex.quote(paths['input'].name)}\n"
             write_text(howto, "write_input", "Run with a plain LAMMPS binary (packages MOLECULE and GRANULAR): " + how)

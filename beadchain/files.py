@@ -79,28 +79,20 @@ def output(path, name: str, inputs: Iterable = (), ours: Optional[Callable[[Path
 def atomic(target: Path, name: str, mode: str = "w", **kw):
     """Write ``target`` (checked by :func:`output`) through a temporary file in its folder, renamed
     into place on success; on any failure the temporary goes and the target is untouched."""
-    target = Path(target)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:40]}.", suffix=".part")
-    try:
-        try:
-            with os.fdopen(fd, mode, **kw) as fh:
-                yield fh
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, target)
-        except OSError as exc:
-            raise _write_error(name, target, exc) from None
-    finally:
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
+    with staged(target, name, suffix=".part") as tmp, open(tmp, mode, **kw) as fh:
+        yield fh
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 @contextmanager
-def staged(target: Path, name: str):
-    """A temporary path beside ``target`` (same suffix) for a writer that wants a file name (an
-    animation writer, LAMMPS); renamed to ``target`` on success, removed otherwise."""
+def staged(target: Path, name: str, suffix: Optional[str] = None):
+    """A temporary path beside ``target`` (its suffix, or ``suffix``) for a writer that wants a file
+    name (an animation writer); renamed to ``target`` on success, removed otherwise.  An OSError on
+    the way (a full disk) is a ParameterError naming ``name``."""
     target = Path(target)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:40]}.", suffix=target.suffix)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:40]}.",
+                               suffix=target.suffix if suffix is None else suffix)
     os.close(fd)
     try:
         try:
@@ -111,6 +103,14 @@ def staged(target: Path, name: str):
     finally:
         if os.path.lexists(tmp):
             os.unlink(tmp)
+
+
+def begins_with(path: Path, *prefixes: bytes, empty: bool = True) -> bool:
+    """Does the file start with one of ``prefixes`` (an empty one counts as ``empty``)?  What the
+    ``ours`` checks of :func:`output` ask of a file they may replace."""
+    with open(path, "rb") as fh:
+        head = fh.read(max(len(p) for p in prefixes))
+    return empty if head == b"" else head.startswith(prefixes)
 
 
 def write_text(target: Path, name: str, text: str):

@@ -58,6 +58,6 @@ def savefig(fig, path, name: str = "out", **kw) -> Path:
 
 def _is_figure(path: Path) -> bool:
     """A PNG, PDF or GIF file (or an empty one): a figure to replace, not someone's other file."""
-    with open(path, "rb") as fh:
-        head = fh.read(8)
-    return head == b"" or head.startswith((b"\x89PNG", b"%PDF", b"GIF8"))
+    from ..files import begins_with
+
+    return begins_with(path, b"\x89PNG", b"%PDF", b"GIF8")

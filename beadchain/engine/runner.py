@@ -68,8 +68,9 @@ def check_dump_spec(dump) -> Optional[dict]:
 
 
 def _is_dump(path: Path) -> bool:
-    with open(path, "rb") as fh:
-        return fh.read(14) in (b"ITEM: TIMESTEP", b"")
+    from ..files import begins_with
+
+    return begins_with(path, b"ITEM: TIMESTEP")
 
 
 def _is_sidecar(path: Path) -> bool:

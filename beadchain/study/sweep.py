@@ -503,9 +503,9 @@ def export_csv(db, path) -> int:
 
 def _is_export(path) -> bool:
     """A CSV this package exported (its header), or an empty file."""
-    with open(path, "rb") as fh:
-        head = fh.read(len(",".join(EXPORT_COLUMNS)) + 2)
-    return head == b"" or head.decode("utf-8", "replace").startswith(",".join(EXPORT_COLUMNS[:5]))
+    from ..files import begins_with
+
+    return begins_with(path, ",".join(EXPORT_COLUMNS[:5]).encode())
 
 
 def write_csv(rows: Sequence[dict], path, inputs=()) -> int:
