@@ -260,3 +260,70 @@ def test_newton_accepts_equilibria_at_the_force_round_off_at_N128(tmp_path):
     assert path.solver.floored > 0
     assert path.thick_buckled and path.eps[-1] > path.eb["thick"]  # both beams followed past buckling
     path.ff.close()
+
+
+def _qs_run(scene, resume=None):
+    num = resolve(scene)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), num, resume=resume)
+        try:
+            outcome = run.run()
+            return outcome, run.series(), run.checkpoint, run.diagnostics()
+        finally:
+            run.close()
+
+
+@pytest.mark.parametrize("N,t,T,D", [(4, 0.026, 0.072, 0.1233), (62, 0.02, 0.03, 0.0739)])
+def test_a_run_resumed_at_the_first_snap_equals_the_full_run(N, t, T, D):
+    """Nothing before the first snap depends on the snap's damping: a run at the damping x 2 and
+    / 2, started from the default run's checkpoint (taken through JSON, as a search holds it),
+    gives the series of the full run at that damping, sample for sample, with fewer force calls."""
+    import json
+
+    base = _qs_run(bc.Scene(t, T, N, D, protocol=QS))
+    cp = json.loads(json.dumps(base[2]))
+    assert cp is not None and cp["eps"] > base[0][1]  # the first snap comes after contact
+    for ratio in (0.25, 1.0):
+        scene = bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic", damping_ratio=ratio))
+        full, resumed = _qs_run(scene), _qs_run(scene, resume=cp)
+        assert resumed[0] == full[0]
+        assert resumed[1].shape == full[1].shape and np.array_equal(resumed[1], full[1])
+        assert resumed[3]["resumed_at"]["eps"] == cp["eps"]
+        assert resumed[3]["force_calls"] < full[3]["force_calls"]
+        assert [e["kind"] for e in resumed[3]["events"]] == [e["kind"] for e in full[3]["events"]]
+
+
+def test_a_checkpoint_of_another_scene_is_refused():
+    """A checkpoint holds a state of one scene's free coordinates: one of another N is refused by
+    name, before anything runs."""
+    cp = _qs_run(bc.Scene(0.026, 0.072, 4, 0.1233, protocol=QS))[2]
+    with pytest.raises(bc.ParameterError, match="resume"):
+        _qs_run(bc.Scene(0.026, 0.072, 2, 0.1186, protocol=QS), resume=cp)
+    bad = dict(cp, kicked=[float("nan")] * len(cp["kicked"]))
+    with pytest.raises(bc.ParameterError, match="finite"):
+        _qs_run(bc.Scene(0.026, 0.072, 4, 0.1233, protocol=QS), resume=bad)
+
+
+def test_the_damping_checks_start_from_the_search_runs_checkpoints():
+    """A verified search runs its four damping checks from the first snaps of its own runs at the
+    bracket's ends, and gives the D*, err and check outcomes of a search that runs them in full."""
+    from beadchain.search import dstar as dstar_module
+
+    pair = bc.Pair(0.026, 0.072, 2)
+    fast = bc.find_dstar(pair, tol=1e-4, workers=1, cache=None)
+    real = dstar_module.Evaluator._run_batch
+
+    def full(self, scenes):
+        self.checkpoints.clear()
+        return real(self, scenes)
+
+    try:
+        dstar_module.Evaluator._run_batch = full
+        slow = bc.find_dstar(pair, tol=1e-4, workers=1, cache=None)
+    finally:
+        dstar_module.Evaluator._run_batch = real
+    resumed = [r for r in fast.runs if "resumed_at" in r.get("diagnostics", {})]
+    assert len(resumed) == 4
+    assert not any("resumed_at" in r.get("diagnostics", {}) for r in slow.runs)
+    assert (fast.dstar, fast.err, fast.status) == (slow.dstar, slow.err, slow.status)
+    assert [(c["setting"], c["D"], c["outcome"]) for c in fast.checks] == [(c["setting"], c["D"], c["outcome"]) for c in slow.checks]

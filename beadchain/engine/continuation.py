@@ -44,7 +44,7 @@ from typing import Callable, List, Optional
 import numpy as np
 import scipy.linalg
 
-from ..errors import BudgetExceededError, SimulationError
+from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
 from ..model.outcome import state as outcome_state
 from ..model.scene import Scene
@@ -590,14 +590,20 @@ class ContinuationRun:
     """One quasi-static run of a scene: the approach path, contact, continuation, events, snaps."""
 
     def __init__(self, scene: Scene, folder: Path, num: Numerics, dump_path: Optional[Path] = None,
-                 progress=None, wall_limit: Optional[float] = None):
+                 progress=None, wall_limit: Optional[float] = None, resume: Optional[dict] = None):
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(1)  # matrices of a few hundred rows: threads cost more than they give
         self.scene, self.num = scene, num
         self.thresholds = {k: getattr(num, k) for k in ("eb_thin", "eb_thick", "floor_thin", "floor_thick")}
         self.s = Settings.of(scene, num)
-        self.path = approach_path(scene, num, self.s)
+        if resume is not None and dump_path is not None:
+            raise ParameterError("dump", str(dump_path), "a run resumed at its first snap has no trajectory before it")
+        self.resume = resume
+        # the state at the first snap, before its dynamics (see checkpoint): what a run that differs
+        # only in the snap's damping starts from
+        self.checkpoint: Optional[dict] = None
+        self._path: Optional[ApproachPath] = None
         self.ff = LammpsForceField(scene, Path(folder), num)
         self.solver = Solver(self.ff, self.s)
         self.rows: list = []
@@ -610,6 +616,13 @@ class ContinuationRun:
         self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
         self.start = time.perf_counter()
         self.mirror_idx, self.mirror_sign = self._mirror_map()
+
+    @property
+    def path(self) -> ApproachPath:
+        """The pair's approach path (shared per process; not needed by a run resumed at a snap)."""
+        if self._path is None:
+            self._path = approach_path(self.scene, self.num, self.s)
+        return self._path
 
     # ---------------------------------------------------------------- observations
     def _mirror_map(self) -> tuple:
@@ -654,6 +667,8 @@ class ContinuationRun:
     # ---------------------------------------------------------------- the run
     def run(self):
         """(outcome, eps_contact)."""
+        if self.resume is not None:
+            return self._resumed(self.resume)
         D = self.scene.D
         k = self.path.before(D)
         if k is None:
@@ -676,15 +691,17 @@ class ContinuationRun:
         full[per:, 0] += 0.5 * D
         q = full[self.ff.free_ids].ravel()
         branch = Branch()
-        eps_c = None
-        apart = True  # no contact yet, nor within eps_tol ahead
         # the path's state is an equilibrium here too (the beams do not touch yet: the same forces)
         K = self.solver.stiffness(q)
         if not K.stable:
             raise SimulationError(f"the approach state at eps = {eps0:.6g} is not a stable equilibrium at D = {D:.6g}")
         branch.add(eps0, q, K)
         self.observe(eps0, q, False)
-        h = FIRST_STEP * self.s.eps_tol
+        return self._follow(branch, None, True, FIRST_STEP * self.s.eps_tol)
+
+    def _follow(self, branch: Branch, eps_c: Optional[float], apart: bool, h: float):
+        """The continuation from the last state of ``branch`` to the outcome: (outcome, eps_contact).
+        ``apart``: no contact yet, nor within eps_tol ahead."""
         max_h = MAX_STEP * self.s.eps_tol
         while True:
             eps = branch.eps[-1]
@@ -720,12 +737,12 @@ class ContinuationRun:
             before_contact = eps_c is None
             if eps_c is None:  # at contact (or at the thick beam's buckling, with contact at once)
                 eps_c = branch.eps[-1]  # contact within eps_tol ahead
-            outcome = self.event(branch, toward=before_contact)
+            outcome = self.event(branch, toward=before_contact, eps_c=eps_c)
             if outcome is not None:
                 return outcome, eps_c
             h = FIRST_STEP * self.s.eps_tol
 
-    def event(self, branch: Branch, toward: bool = False) -> Optional[str]:
+    def event(self, branch: Branch, toward: bool = False, eps_c: Optional[float] = None) -> Optional[str]:
         """Leave the last stable state at a loss of stability: the outcome if the snap decided
         one, else None with ``branch`` moved on to the stable state reached.  ``toward``: the beams
         have not touched yet (a beam's own buckling): the step-off bends it toward the other beam,
@@ -753,6 +770,13 @@ class ContinuationRun:
             st = self.observe(eps, found[0], self.touching(found[0]))
             return STATE_CODES.get(st)
         self.events.append(Event(branch.eps[-1], "snap", lam, symmetric))
+        if self.checkpoint is None and self.dump_path is None:
+            self.checkpoint = self._checkpoint(branch, kicked, eps, eps_c)
+        return self._snap_from(branch, kicked, eps)
+
+    def _snap_from(self, branch: Branch, kicked: np.ndarray, eps: float) -> Optional[str]:
+        """The snap from ``kicked`` at strain eps: the outcome if it decided one, else None with
+        ``branch`` moved on to the stable state it settled in."""
         found = self.snap(kicked, eps)
         if found is None:
             return STATE_CODES[int(self.rows[-1][4])]
@@ -760,6 +784,44 @@ class ContinuationRun:
         branch.restart()
         st = self.observe(eps, found[0], self.touching(found[0]))
         return STATE_CODES.get(st)
+
+    # ---------------------------------------------------------------- the first snap, kept
+    # Nothing before a run's first snap depends on the snap's damping (gamma and the timestep of
+    # the snap's dynamics are used there only): a run that differs from another only in the
+    # damping starts from the other's state at its first snap, bit for bit the state it would
+    # reach itself.  This is how the damping checks of a D* search skip the continuation they
+    # share with the search's run at the same D (beadchain.search.dstar).
+    CHECKPOINT_KEYS = ("eps", "eps_c", "kicked", "V", "rows", "events", "accepted", "counts", "wall_s")
+
+    def _checkpoint(self, branch: Branch, kicked: np.ndarray, eps: float, eps_c: Optional[float]) -> dict:
+        return dict(eps=float(eps), eps_c=eps_c, kicked=[float(v) for v in kicked],
+                    V=None if branch.V is None else np.asarray(branch.V).tolist(),
+                    rows=[list(map(float, r)) for r in self.rows],
+                    events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
+                    accepted=self.accepted,
+                    counts=dict(force_calls=self.ff.calls, hessians=self.solver.hessians, newton_iterations=self.solver.newton,
+                                floored=self.solver.floored + (0 if self._path is None else self._path.solver.floored)),
+                    wall_s=time.perf_counter() - self.start, n=self.ff.n)
+
+    def _resumed(self, cp: dict):
+        """The run from another run's first snap (see _checkpoint): (outcome, eps_contact)."""
+        if not isinstance(cp, dict) or any(k not in cp for k in self.CHECKPOINT_KEYS) or cp.get("n") != self.ff.n:
+            raise ParameterError("resume", type(cp).__name__, "not a checkpoint of a run of this scene")
+        kicked = np.asarray(cp["kicked"], dtype=float)
+        if kicked.shape != (self.ff.n,) or not np.all(np.isfinite(kicked)):
+            raise ParameterError("resume", "state", "a checkpoint's state must be finite and this scene's")
+        self.rows = [tuple(r) for r in cp["rows"]]
+        self.events = [Event(**e) for e in cp["events"]]
+        self.accepted = int(cp["accepted"])
+        self.resumed_at = dict(eps=float(cp["eps"]), **cp["counts"], wall_s=float(cp["wall_s"]))
+        branch = Branch()
+        if cp["V"] is not None:
+            branch.V = np.asarray(cp["V"], dtype=float)
+        eps_c = cp["eps_c"]
+        outcome = self._snap_from(branch, kicked, float(cp["eps"]))
+        if outcome is not None:
+            return outcome, eps_c
+        return self._follow(branch, eps_c, False, FIRST_STEP * self.s.eps_tol)
 
     def parity(self, v: np.ndarray) -> float:
         """+1 for a mode even under y -> -y (node j <-> N - j, y -> -y), -1 for an odd one."""
@@ -865,11 +927,18 @@ class ContinuationRun:
         return np.asarray(self.rows, dtype=float).reshape(-1, 5)
 
     def diagnostics(self) -> dict:
-        return dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
-                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
-                    floored=self.solver.floored + self.path.solver.floored,
-                    events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
-                    approach_wall_s=round(self.path.wall, 4))
+        """Counts of this run's work.  A run resumed at another's first snap counts only what it
+        did itself, and says where it started (``resumed_at``: the strain, and the other run's
+        counts and wall time up to there)."""
+        path = self._path
+        out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
+                   newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
+                   floored=self.solver.floored + (0 if path is None else path.solver.floored),
+                   events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
+                   approach_wall_s=round(0.0 if path is None else path.wall, 4))
+        if self.resume is not None:
+            out["resumed_at"] = self.resumed_at
+        return out
 
     def close(self):
         self.ff.close()

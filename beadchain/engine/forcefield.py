@@ -56,24 +56,38 @@ class LammpsForceField:
         self.free_j = np.nonzero((j >= 1) & (j <= N - 1))[0]  # positions within a chain of j = 1..N-1
         self.free_ids = np.concatenate([self.free_j, self.per + self.free_j])  # 0-based atom-ID order
         self.free_local = self.local[self.free_ids]
+        # LAMMPS keeps atoms in ID order here (atom_modify sort 0): the free beads of both chains are
+        # then two runs of local indices, written and read as slices, not index arrays
+        self._free_runs = None
+        fl = self.free_local
+        n1 = len(self.free_j)
+        if np.all(np.diff(fl[:n1]) == 1) and np.all(np.diff(fl[n1:]) == 1):
+            self._free_runs = (slice(int(fl[0]), int(fl[n1 - 1]) + 1), slice(int(fl[n1]), int(fl[-1]) + 1), n1)
         self.n = 2 * len(self.free_ids)
         b = box(self.scene)
         self.box = (b["xlo"], b["xhi"], b["ylo"], b["yhi"])
+        self._lo, self._hi = np.array([b["xlo"], b["ylo"]]), np.array([b["xhi"], b["yhi"]])
+        self._inside = min(-b["xlo"], b["xhi"], -b["ylo"], b["yhi"])
         self.calls = 0
         self._colour_cache: dict = {}
         self._fixed = np.setdiff1d(np.arange(2 * self.per), self.free_ids)
         self._cached: dict = {}
+        # the library's extract_atom with a return type of its own (the module's handle has its
+        # return type reset by every extract_atom call): a row-pointer array, read for its first row
+        import ctypes
+
+        self._extract = self.lmp.lib["lammps_extract_atom"]
+        self._extract.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
+        self._extract.restype = ctypes.POINTER(ctypes.c_void_p)
         self.eps = None
         self.set_strain(0.0)
 
     def array(self, name: str) -> np.ndarray:
         """LAMMPS's per-atom array ``name`` ('x', 'v', 'f') as a NumPy view, kept while LAMMPS keeps
-        the array where it was (its address is checked at every use: a few microseconds, against
-        ten for a new view)."""
-        import ctypes
-
-        ptr = self.lmp.extract_atom(name)
-        addr = ctypes.cast(ptr[0], ctypes.c_void_p).value if ptr else None
+        the array where it was (its address is asked for at every use, from the library directly:
+        under a microsecond, against ten for a new view)."""
+        rows = self._extract(self.lmp.lmp, name.encode())
+        addr = rows[0] if rows else None  # where the data block starts
         held = self._cached.get(name)
         if held is None or held[0] != addr:
             held = (addr, self.lmp.numpy.extract_atom(name))
@@ -109,12 +123,17 @@ class LammpsForceField:
     def _place(self, q: np.ndarray):
         xy = np.reshape(q, (-1, 2))
         # never hand LAMMPS a bead outside its box (or a NaN): its neighbour binning does not check
-        lo, hi = xy.min(axis=0), xy.max(axis=0)
-        if not (lo[0] > self.box[0] and hi[0] < self.box[1] and lo[1] > self.box[2] and hi[1] < self.box[3]):
-            raise OutsideBox("a bead left the box")  # (a NaN fails every comparison)
+        # (first against the box's inscribed square: two reductions, where the full test is 10 us)
+        if not (q.max() < self._inside and q.min() > -self._inside):
+            if not ((xy > self._lo).all() and (xy < self._hi).all()):  # (a NaN fails every comparison)
+                raise OutsideBox("a bead left the box")
         x = self.array("x")
-        x[self.free_local, 0] = xy[:, 0]
-        x[self.free_local, 1] = xy[:, 1]
+        if self._free_runs is None:
+            x[self.free_local, :2] = xy
+        else:
+            a, b, n1 = self._free_runs
+            x[a, :2] = xy[:n1]
+            x[b, :2] = xy[n1:]
 
     # ------------------------------------------------------------------ energy and forces
     def forces(self, q: np.ndarray) -> np.ndarray:
@@ -122,8 +141,11 @@ class LammpsForceField:
         self._place(q)
         self.lmp.command("run 1 pre no post no")
         self.calls += 1
+        if self._free_runs is None:
+            return self.array("f")[self.free_local, :2].ravel()
+        a, b, _ = self._free_runs
         f = self.array("f")
-        return np.array(f[self.free_local, :2]).ravel()
+        return np.concatenate((f[a, :2], f[b, :2])).ravel()
 
     def energy(self, q: np.ndarray) -> float:
         """MODEL.md's energy (stretching, bending, contact) at q."""

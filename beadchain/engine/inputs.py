@@ -79,7 +79,14 @@ def lammps_quote(path) -> str:
 
 @lru_cache(maxsize=1)
 def _environment() -> jinja2.Environment:
-    loader = jinja2.FileSystemLoader(str(template_dir()))
+    return _environment_at(str(template_dir()))
+
+
+@lru_cache(maxsize=4)
+def _environment_at(folder: str) -> jinja2.Environment:
+    """One environment per template folder: it keeps its compiled templates (compiling them anew
+    took longer than a whole N = 2 run), and reloads one whose file changed."""
+    loader = jinja2.FileSystemLoader(folder)
     env = jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
     env.filters["q"] = lammps_quote
     return env

@@ -128,12 +128,18 @@ class LammpsRunner:
     ``dump`` = {"path": ..., "every": steps} writes a trajectory (see beadchain.analysis).
     ``workdir`` keeps the input files (default: a temporary folder).
     ``reuse_approach`` starts runs from the shared approach path (beadchain.engine.approach).
+    ``resume`` (quasi-static, the D* search's own use): the checkpoint of a run of the same scene
+    but for the snap's damping, taken at its first snap; the run starts there.  After a
+    quasi-static run, ``checkpoint`` holds that run's own (None where nothing snapped).
     """
 
-    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, reuse_approach: bool = False):
+    def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, reuse_approach: bool = False,
+                 resume: Optional[dict] = None):
         self.progress = progress
         self.workdir = workdir
         self.reuse_approach = reuse_approach
+        self.resume = resume
+        self.checkpoint: Optional[dict] = None
 
     def run(self, scene: Scene, dump: Optional[dict] = None) -> RunResult:
         if not isinstance(scene, Scene):
@@ -231,9 +237,12 @@ class LammpsRunner:
         written = folder / DUMP_NAME
         run = None
         try:
+            if self.resume is not None and target is not None:
+                raise ParameterError("dump", dump, "a run resumed at a snap has no trajectory before it")
             run = ContinuationRun(scene, folder, num, dump_path=None if target is None else written,
-                                  progress=None if self.progress is None else self._report)
+                                  progress=None if self.progress is None else self._report, resume=self.resume)
             outcome, eps_c = run.run()
+            self.checkpoint = run.checkpoint
             series = run.series()
             if target is not None:
                 publish_dump(written, target, scene, num, StrainRecord(every=1, frame_eps=list(run.frame_eps)))

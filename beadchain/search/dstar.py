@@ -94,18 +94,32 @@ class DstarResult:
         return d
 
 
-def _run_one(scene_dict: dict) -> dict:
+def _run_one(scene_dict: dict, resume: Optional[dict] = None) -> dict:
+    """One run, as the search keeps it.  ``resume``: a checkpoint to start from (a quasi-static run
+    that differs from the one that took it only in the snap's damping); a quasi-static run hands
+    its own back under "checkpoint", which the search keeps in memory and never caches."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..engine.runner import LammpsRunner
 
     scene = Scene.from_dict(scene_dict)
+    runner = LammpsRunner(reuse_approach=True, resume=resume)
     try:
-        res = LammpsRunner(reuse_approach=True).run(scene)
+        res = runner.run(scene)
     except ContactRegimeError as exc:
         return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
     loose = {"diagnostics": res.diagnostics} if res.diagnostics else {}
+    if runner.checkpoint is not None:
+        loose["checkpoint"] = runner.checkpoint
     return dict(outcome=res.outcome, eps_contact=res.eps_contact, eps_snap=res.eps_snap,
                 wall_s=res.wall_s, steps=res.steps, **loose)
+
+
+def snap_free_key(scene: Scene) -> Optional[str]:
+    """What a quasi-static run's course up to its first snap depends on: the scene but for the
+    snap's damping (None for a dynamic run, all of whose course depends on it)."""
+    if scene.protocol.protocol != "quasistatic":
+        return None
+    return RunCache.key(scene.with_protocol(damping_ratio=0.5, gamma=None))
 
 
 def _prepare_approach(scene_dict: dict) -> bool:
@@ -144,6 +158,10 @@ class Evaluator:
 
         self.pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
+        # snap_free_key -> the first snap's checkpoint of a run of this search: a run that differs
+        # only in the damping (the damping checks) starts there (memory only: never cached)
+        self.checkpoints: dict = {}
+        self.resumed = 0  # runs that started from a checkpoint
         self._approached: dict = {}  # approach key -> the largest D it was prepared for
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
         self.upcoming: Callable[[float], List[Scene]] = lambda D: []
@@ -161,12 +179,14 @@ class Evaluator:
         from ..engine.approach import key, no_disk
 
         dicts = [s.to_dict() for s in scenes]
+        resumes = [self.checkpoints.get(snap_free_key(s)) for s in scenes]
+        self.resumed += sum(r is not None for r in resumes)
         if self.pool is None:
-            return [_run_one(d) for d in dicts]
+            return [_run_one(d, r) for d, r in zip(dicts, resumes)]
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
             # approach path in each worker (beadchain.engine.continuation)
-            return list(self.pool.map(_run_one, dicts))
+            return list(self.pool.map(_run_one, dicts, resumes))
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
         for i, sc in enumerate(scenes):
             k = key(sc)
@@ -211,12 +231,16 @@ class Evaluator:
         todo = list(first.values())
         results = self._run_batch([scenes[i] for i in todo])
         for i, r in zip(todo, results):
+            cp = r.pop("checkpoint", None)
+            if cp is not None:
+                self.checkpoints.setdefault(snap_free_key(scenes[i]), cp)
             p = scenes[i].protocol
             if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
                 from ..engine.numerics import resolve
 
                 retry = scenes[i].with_protocol(eps_max=min(0.5, 2.0 * resolve(scenes[i]).eps_max))
                 r = self.store.get(retry) or _run_one(retry.to_dict())
+                r.pop("checkpoint", None)
                 self.store.put(retry, r)
             self.store.put(scenes[i], r)
             out[i] = r
