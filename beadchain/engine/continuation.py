@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 import tempfile
 from typing import Callable, List, Optional
@@ -797,7 +797,7 @@ class ContinuationRun:
         return dict(eps=float(eps), eps_c=eps_c, kicked=[float(v) for v in kicked],
                     V=None if branch.V is None else np.asarray(branch.V).tolist(),
                     rows=[list(map(float, r)) for r in self.rows],
-                    events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
+                    events=[asdict(e) for e in self.events],
                     accepted=self.accepted,
                     counts=dict(force_calls=self.ff.calls, hessians=self.solver.hessians, newton_iterations=self.solver.newton,
                                 floored=self.solver.floored + (0 if self._path is None else self._path.solver.floored)),
@@ -934,7 +934,7 @@ class ContinuationRun:
         out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
                    floored=self.solver.floored + (0 if path is None else path.solver.floored),
-                   events=[dict(eps=e.eps, kind=e.kind, lam=e.lam, symmetric=e.symmetric) for e in self.events],
+                   events=[asdict(e) for e in self.events],
                    approach_wall_s=round(0.0 if path is None else path.wall, 4))
         if self.resume is not None:
             out["resumed_at"] = self.resumed_at

@@ -65,7 +65,6 @@ class LammpsForceField:
             self._free_runs = (slice(int(fl[0]), int(fl[n1 - 1]) + 1), slice(int(fl[n1]), int(fl[-1]) + 1), n1)
         self.n = 2 * len(self.free_ids)
         b = box(self.scene)
-        self.box = (b["xlo"], b["xhi"], b["ylo"], b["yhi"])
         self._lo, self._hi = np.array([b["xlo"], b["ylo"]]), np.array([b["xhi"], b["yhi"]])
         self._inside = min(-b["xlo"], b["xhi"], -b["ylo"], b["yhi"])
         self.calls = 0

@@ -237,8 +237,6 @@ class LammpsRunner:
         written = folder / DUMP_NAME
         run = None
         try:
-            if self.resume is not None and target is not None:
-                raise ParameterError("dump", dump, "a run resumed at a snap has no trajectory before it")
             run = ContinuationRun(scene, folder, num, dump_path=None if target is None else written,
                                   progress=None if self.progress is None else self._report, resume=self.resume)
             outcome, eps_c = run.run()

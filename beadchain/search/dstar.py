@@ -161,7 +161,6 @@ class Evaluator:
         # snap_free_key -> the first snap's checkpoint of a run of this search: a run that differs
         # only in the damping (the damping checks) starts there (memory only: never cached)
         self.checkpoints: dict = {}
-        self.resumed = 0  # runs that started from a checkpoint
         self._approached: dict = {}  # approach key -> the largest D it was prepared for
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
         self.upcoming: Callable[[float], List[Scene]] = lambda D: []
@@ -180,7 +179,6 @@ class Evaluator:
 
         dicts = [s.to_dict() for s in scenes]
         resumes = [self.checkpoints.get(snap_free_key(s)) for s in scenes]
-        self.resumed += sum(r is not None for r in resumes)
         if self.pool is None:
             return [_run_one(d, r) for d, r in zip(dicts, resumes)]
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
