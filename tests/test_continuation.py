@@ -327,3 +327,82 @@ def test_the_damping_checks_start_from_the_search_runs_checkpoints():
     assert not any("resumed_at" in r.get("diagnostics", {}) for r in slow.runs)
     assert (fast.dstar, fast.err, fast.status) == (slow.dstar, slow.err, slow.status)
     assert [(c["setting"], c["D"], c["outcome"]) for c in fast.checks] == [(c["setting"], c["D"], c["outcome"]) for c in slow.checks]
+
+
+@pytest.mark.parametrize("N", [4, 62])
+def test_the_closed_form_linear_motion_is_the_snaps_dynamics_by_a_saddle(N):
+    """LinearMotion, the closed form a slow snap's start is crossed with (ContinuationRun.leap),
+    against LAMMPS's damped dynamics (the snap's fixes: nve, viscous gamma x mass) from the
+    straight thin beam 2% past its buckling strain (a saddle), stepped off along its unstable mode
+    and, ten times smaller, along a stable one: after the unstable mode has grown e^3-fold the two
+    agree to 1e-3 of the displacement, and the growth rate is the unstable root of the mode's
+    damped equation."""
+    from beadchain.engine.linear import LinearMotion
+
+    t, T = 0.02, 0.03
+    scene = bc.Scene(t, T, N, 1.0, protocol=QS)  # far apart: no contact
+    num = resolve(scene)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), num)
+        ff, lmp = run.ff, run.ff.lmp
+        try:
+            eps = 1.02 * theory.buckling_strain(t, N)
+            ff.set_strain(eps)
+            xs = ff.q_straight(eps)
+            motion = LinearMotion(ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+            assert int(np.sum(motion.w < 0)) == 1  # the thin beam's first mode; the thick one is below its buckling
+            g, w0 = run.s.gamma, motion.w[0]
+            assert motion.rate == pytest.approx(-0.5 * g + math.sqrt(0.25 * g * g - w0), rel=1e-12)
+            unstable, stable = motion.s * motion.U[:, 0], motion.s * motion.U[:, 3]
+            d0 = 1e-6 * t * (unstable / np.max(np.abs(unstable)) + 0.1 * stable / np.max(np.abs(stable)))
+            steps = int(3.0 / motion.rate / run.s.dt)
+            ff._place(xs + d0)
+            lmp.numpy.extract_atom("v")[:, :] = 0.0
+            m = dict(thin=t / N, thick=T / N)
+            lmp.commands_list([f"timestep {run.s.dt:.17g}", "fix nve_test free nve",
+                               f"fix damp_thin thinfree viscous {g * m['thin']:.17g}",
+                               f"fix damp_thick thickfree viscous {g * m['thick']:.17g}",
+                               f"run {steps} pre yes post no"])
+            x = lmp.numpy.extract_atom("x")
+            v = lmp.numpy.extract_atom("v")
+            d_md = np.array(x[ff.free_local, :2]).ravel() - xs
+            v_md = np.array(v[ff.free_local, :2]).ravel()
+            d, vel = motion.at(d0, np.zeros_like(d0), steps * run.s.dt)
+            assert np.max(np.abs(d_md)) > 15 * np.max(np.abs(d0))  # it grew
+            assert np.max(np.abs(d - d_md)) < 1e-3 * np.max(np.abs(d_md))
+            assert np.max(np.abs(vel - v_md)) < 1e-3 * np.max(np.abs(v_md))
+        finally:
+            run.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("D", [0.171954, 0.171996])
+def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D):
+    """At N = 62 (0.01, 0.1) the thick beam buckles as the beams touch, just past a bifurcation
+    (smallest eigenvalue 5e-9 at the event): the snap from there grows e-fold per five periods.
+    On both sides of D* (within 3e-5 of it, where the outcome is most delicate) a run that
+    crosses that start in closed form ends as the run without the leap: the same outcome, the
+    same strains (within twice the check_strain they are located to) of every continued loss of
+    stability and of the deciding snap, in fewer MD steps."""
+    num = resolve(bc.Scene(0.01, 0.1, 62, D, protocol=QS))
+    out = {}
+    for leaping in (True, False):
+        with tempfile.TemporaryDirectory() as tmp:
+            run = ContinuationRun(bc.Scene(0.01, 0.1, 62, D, protocol=QS), Path(tmp), num)
+            run.leaping = leaping
+            try:
+                out[leaping] = (run.run()[0], run.diagnostics())
+                tol = 2.0 * run.s.eps_tol  # events are located to eps_tol (check_strain)
+            finally:
+                run.close()
+    (a, da), (b, db) = out[True], out[False]
+    assert a == b
+    assert da["snap_leapt_steps"] > 0 and db["snap_leapt_steps"] == 0
+    assert da["snap_md_steps"] < 0.7 * db["snap_md_steps"]
+    # every branch continued past a loss of stability, and the deciding snap, at the same strains
+    # (a run may step off a saddle it rests on once more or less: a 'snap' event at the same strain)
+    continued = lambda d: [e["eps"] for e in d["events"] if e["kind"] == "continued"]
+    assert len(continued(da)) == len(continued(db))
+    assert np.allclose(continued(da), continued(db), rtol=0, atol=tol)
+    assert da["events"][-1]["kind"] == db["events"][-1]["kind"] == "snap"
+    assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol

@@ -23,7 +23,9 @@ push, no imperfection and no rate:
   branch, or a step that Newton could not take) the continuation goes on from it; otherwise the beams
   snap, and LAMMPS's damped dynamics carries the snap at fixed strain (the damping of the dynamic
   protocol) until the outcome is decided, or the beams settle and the continuation goes on (a snap
-  that comes to rest on a saddle steps off its unstable mode again).
+  that comes to rest on a saddle steps off its unstable mode again).  A slow snap's start, growing
+  from next to a barely unstable equilibrium at its linear rates, is crossed in closed form
+  (:meth:`ContinuationRun.leap`, :mod:`beadchain.engine.linear`).
 
 The outcome criterion, the series and the dump are those of every run (:mod:`beadchain.model.outcome`,
 :mod:`beadchain.engine.runner`).  Numerical settings (all in :class:`beadchain.Protocol`):
@@ -50,6 +52,7 @@ from ..model.outcome import state as outcome_state
 from ..model.scene import Scene
 from .forcefield import LammpsForceField, OutsideBox
 from .inputs import write_frame
+from .linear import LinearMotion
 from .numerics import Numerics
 from .result import STATE_CODES
 
@@ -76,6 +79,10 @@ SETTLED = 1e-6
 SADDLE_REST = 100.0  # a snap at rest on a saddle: forces below this x the Newton tolerance
 SEED_MODES = 8  # the softest modes searched for one of the other parity (the step-off's seed)
 MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
+# the start of a snap next to an unstable equilibrium is crossed in closed form (LinearMotion)
+# while the forces along the motion keep to their linear law within this x force_tol
+LEAP = 1e4
+LEAP_NEAR = 10.0  # that equilibrium lies within this x kick of the snap's start
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
@@ -612,7 +619,11 @@ class ContinuationRun:
         self.dump_path = dump_path
         self.progress = progress
         self.md_steps = 0
+        self.leapt_steps = 0  # the snaps' time crossed in closed form (ContinuationRun.leap), in MD steps
+        self.leaping = True  # False: the snaps' dynamics from their start, as a check of the leap
         self.accepted = 0
+        n1 = scene.N - 1
+        self.mass = np.concatenate([np.full(2 * n1, scene.t / scene.N), np.full(2 * n1, scene.T / scene.N)])
         self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
         self.start = time.perf_counter()
         self.mirror_idx, self.mirror_sign = self._mirror_map()
@@ -841,10 +852,13 @@ class ContinuationRun:
         """Damped dynamics at fixed strain from q at rest.  Returns None once the outcome is decided
         (the last row says which), or (q, Stiffness) of the stable state the beams settle in undecided."""
         lmp, ff = self.ff.lmp, self.ff
+        period = 2.0 * math.pi / self.num.omega1_thin
+        limit = int(SNAP_PERIODS * period / self.s.dt)
         ff.set_strain(eps)
         ff._place(q)
         v = lmp.numpy.extract_atom("v")
         v[:, :] = 0.0
+        start = q.copy()
         m = dict(thin=self.scene.t / self.scene.N, thick=self.scene.T / self.scene.N)
         lmp.commands_list([
             f"timestep {self.s.dt:.17g}",
@@ -852,9 +866,7 @@ class ContinuationRun:
             f"fix snap_damp_thin thinfree viscous {self.s.gamma * m['thin']:.17g}",
             f"fix snap_damp_thick thickfree viscous {self.s.gamma * m['thick']:.17g}",
         ])
-        period = 2.0 * math.pi / self.num.omega1_thin
         chunk = max(10, int(period / 40.0 / self.s.dt))
-        limit = int(SNAP_PERIODS * period / self.s.dt)
         scale = 0.5 * self.scene.t * eps**2  # the thin beam's compression energy: what a snap releases is of this order
         first = True
         done = 0
@@ -881,12 +893,18 @@ class ContinuationRun:
                     # a stable state close by (never far: where the beams go is the dynamics' to say)
                     found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
                     resting = None
+                    leapt = None
                     if found is None:
                         # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
                         # step-off) can come to rest on a state unstable to an antisymmetric mode,
                         # which the dynamics alone never leaves: step off along that mode too
                         K = self.solver.stiffness(qq)
-                        if not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
+                        if not K.stable and np.max(np.abs(qq - start)) < LEAP_NEAR * abs(self.s.kick):
+                            # this slow, and still by its start: leaving a barely unstable
+                            # equilibrium along its unstable modes at their linear rates, which is
+                            # crossed in closed form
+                            leapt = self._leap_moving(qq, eps, (limit - done) * self.s.dt)
+                        if leapt is None and not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
                             lam, v = softest(K.H)
                             self.events.append(Event(eps, "snap", lam, self.parity(v) > 0))
                             # each time the beams are found resting there again (an unstable mode
@@ -899,7 +917,9 @@ class ContinuationRun:
                     first = True
                     if found is not None:
                         return found
-                    if resting is not None:
+                    if leapt is not None:
+                        qq = leapt
+                    elif resting is not None:
                         qq = resting
                         settled = SETTLED * scale
                         v = lmp.numpy.extract_atom("v")
@@ -913,9 +933,103 @@ class ContinuationRun:
         finally:
             # the fixes go, and one run with set-up (pre yes) rebuilds LAMMPS's lists of them: a later
             # "run 1 pre no" with stale lists would use freed fixes
-            lmp.commands_list(["unfix snap_nve", "unfix snap_damp_thin", "unfix snap_damp_thick", "run 0 post no"])
+            # (snap_nve is defined anew first: an error in a settling test leaves it unfixed)
+            lmp.commands_list(["fix snap_nve free nve", "unfix snap_nve", "unfix snap_damp_thin",
+                               "unfix snap_damp_thick", "run 0 post no"])
             v = lmp.numpy.extract_atom("v")
             v[:, :] = 0.0
+
+    def leap(self, q: np.ndarray, eps: float, tau_max: float, v0: Optional[np.ndarray] = None):
+        """The start of a snap from q (at rest, or moving at v0), crossed in closed form: (q, v,
+        time) or None.
+
+        A snap that steps off a barely unstable equilibrium x_s (just past a bifurcation, where the
+        smallest eigenvalue is of order check_strain) grows along its unstable modes at their linear
+        rates, e-fold after e-fold, for most of its time.  That motion is :class:`LinearMotion`
+        about x_s, every mode at its own rate (the step-off's seed of the other mirror parity
+        included), exact while the forces keep to their linear law.  The leap goes, in steps of
+        doubling amplitude, as far as the force along the motion differs from -K d by less than
+        LEAP x force_tol (relative), measured by a force call at each step's end; the dynamics goes
+        on from there.  None where no unstable equilibrium lies within 2 LEAP_NEAR x kick of q (a
+        fold: nothing to linearise about) or the first doubling already leaves the linear law."""
+        if not self.leaping:
+            return None
+        found = self._unstable_equilibrium(q, eps, 2.0 * LEAP_NEAR * abs(self.s.kick))
+        if found is None:
+            return None
+        xs, K, f0 = found
+        motion = LinearMotion(K.H, self.mass, self.s.gamma)
+        if not motion.unstable or motion.rate <= 0:
+            return None
+        tol = LEAP * self.scene.protocol.force_tol
+        d0 = q - xs
+        v0 = np.zeros_like(q) if v0 is None else v0
+        target = 2.0 * np.max(np.abs(d0))
+        best = None
+        tau, dtau = 0.0, 0.125 / motion.rate
+        while tau + dtau < min(tau_max, 40.0 / motion.rate):  # (40 e-folds: from round-off to any size)
+            tau += dtau
+            d, v = motion.at(d0, v0, tau)
+            amp = np.max(np.abs(d))
+            if not np.isfinite(amp):
+                break
+            if amp < target:
+                continue
+            u = d / np.linalg.norm(d)
+            linear = -float(u @ (K.H @ d))
+            try:
+                actual = float(u @ (self.ff.forces(xs + d) - f0))
+            except OutsideBox:
+                break
+            if not (linear != 0.0 and abs(actual / linear - 1.0) < tol):
+                break
+            best = (xs + d, v, tau)
+            target = 2.0 * amp
+        return best
+
+    def _leap_moving(self, q: np.ndarray, eps: float, tau_max: float):
+        """:meth:`leap` from the snap's state q, moving at LAMMPS's velocities (no integrator fix
+        defined): the new q, with LAMMPS's velocities those of the leap's end, or None with them
+        as they were.  Its force calls are static ones (the damping's, on the velocities, held
+        aside)."""
+        ff = self.ff
+        vel = ff.array("v")
+        vv = np.array(vel[ff.free_local, :2])
+        vel[ff.free_local, :2] = 0.0
+        leapt = self.leap(q, eps, tau_max, v0=vv.ravel())
+        vel = ff.array("v")
+        if leapt is None:
+            vel[ff.free_local, :2] = vv
+            return None
+        qn, vn, tau = leapt
+        vel[ff.free_local, :2] = np.reshape(vn, (-1, 2))
+        self.leapt_steps += int(round(tau / self.s.dt))
+        return qn
+
+    def _unstable_equilibrium(self, q: np.ndarray, eps: float, near: float):
+        """An unstable equilibrium within ``near`` of q by Newton's method with a fresh Hessian at
+        every iteration (near a saddle the first step may raise the residual, which
+        :meth:`Solver.equilibrium` takes for no root), refined by one step past the Newton
+        tolerance (a residual force would move the centre of a soft mode): (x, Stiffness, force)."""
+        ff = self.ff
+        ff.set_strain(eps)
+        x = q.copy()
+        try:
+            for _ in range(NEWTON_ITERATIONS):
+                f = ff.forces(x)
+                K = self.solver.stiffness(x)
+                if np.max(np.abs(f) / self.s.ftol) < 1.0:
+                    if K.stable:
+                        return None
+                    x = x + K.solve(f)
+                    return x, K, ff.forces(x)
+                x = x + K.solve(f)
+                self.solver.newton += 1
+                if not np.all(np.isfinite(x)) or np.max(np.abs(x - q)) > near:
+                    return None
+        except OutsideBox:
+            pass
+        return None
 
     def _kinetic(self) -> float:
         v = self.ff.lmp.numpy.extract_atom("v")
@@ -933,6 +1047,7 @@ class ContinuationRun:
         path = self._path
         out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
+                   snap_leapt_steps=self.leapt_steps,
                    floored=self.solver.floored + (0 if path is None else path.solver.floored),
                    events=[asdict(e) for e in self.events],
                    approach_wall_s=round(0.0 if path is None else path.wall, 4))

@@ -1,0 +1,72 @@
+#!/usr/bin/env python
+"""A slow snap with and without its linear start crossed in closed form (ContinuationRun.leap).
+
+    python benchmarks/continuation/slow_snap.py [--t 0.01 --T 0.1 --N 62] [--D 0.171954 --D 0.171996] [--repeat 1]
+
+For each D one quasi-static run with the leap (the default) and one without, alternating, in one
+process (the approach path computed before the clock starts): outcome, the strains of the
+continued losses of stability and of the deciding snap, MD steps, time crossed in closed form and
+wall time. Writes slow_snap.md.
+"""
+import argparse
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def one(scene, num, leaping):
+    from beadchain.engine.continuation import ContinuationRun
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), num)
+        run.leaping = leaping
+        run.path.extend(1.5 * scene.D)
+        try:
+            t0 = time.perf_counter()
+            outcome, _ = run.run()
+            return outcome, time.perf_counter() - t0, run.diagnostics()
+        finally:
+            run.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t", type=float, default=0.01)
+    ap.add_argument("--T", type=float, default=0.1)
+    ap.add_argument("--N", type=int, default=62)
+    ap.add_argument("--D", type=float, action="append", default=None)
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--out", default=str(HERE / "slow_snap.md"))
+    args = ap.parse_args()
+    import beadchain as bc
+    from beadchain.engine.numerics import resolve
+
+    lines = [f"N = {args.N} ({args.t:g}, {args.T:g}): one quasi-static run per row, with and without the leap "
+             f"alternating, median wall of {args.repeat}, {os.cpu_count()} cores, one process.", "",
+             "| D | leap | outcome | continued at | deciding snap at | snap MD steps | crossed (MD steps) | wall s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for D in args.D or [0.171954, 0.171996]:
+        scene = bc.Scene(args.t, args.T, args.N, D, protocol=bc.Protocol(protocol="quasistatic"))
+        num = resolve(scene)
+        res = {True: [], False: []}
+        for _ in range(args.repeat):
+            for leaping in (True, False):
+                res[leaping].append(one(scene, num, leaping))
+        for leaping in (True, False):
+            outcome, _, d = res[leaping][-1]
+            wall = statistics.median(r[1] for r in res[leaping])
+            cont = ", ".join(f"{e['eps']:.6f}" for e in d["events"] if e["kind"] == "continued")
+            last = d["events"][-1]
+            lines.append(f"| {D:g} | {'yes' if leaping else 'no'} | {outcome} | {cont} | {last['eps']:.6f} ({last['kind']}) | "
+                         f"{d['snap_md_steps']} | {d['snap_leapt_steps']} | {wall:.1f} |")
+        print("\n".join(lines[-2:]), flush=True)
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
