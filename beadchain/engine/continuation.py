@@ -895,15 +895,15 @@ class ContinuationRun:
                     resting = None
                     leapt = None
                     if found is None:
-                        # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
-                        # step-off) can come to rest on a state unstable to an antisymmetric mode,
-                        # which the dynamics alone never leaves: step off along that mode too
                         K = self.solver.stiffness(qq)
                         if not K.stable and np.max(np.abs(qq - start)) < LEAP_NEAR * abs(self.s.kick):
                             # this slow, and still by its start: leaving a barely unstable
                             # equilibrium along its unstable modes at their linear rates, which is
                             # crossed in closed form
                             leapt = self._leap_moving(qq, eps, (limit - done) * self.s.dt)
+                        # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
+                        # step-off) can come to rest on a state unstable to an antisymmetric mode,
+                        # which the dynamics alone never leaves: step off along that mode too
                         if leapt is None and not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
                             lam, v = softest(K.H)
                             self.events.append(Event(eps, "snap", lam, self.parity(v) > 0))
