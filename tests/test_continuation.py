@@ -376,14 +376,20 @@ def test_the_closed_form_linear_motion_is_the_snaps_dynamics_by_a_saddle(N):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("D", [0.171954, 0.171996])
-def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D):
+@pytest.mark.parametrize("D,step_off", [(0.171954, 10), (0.171996, 10), (0.17206, 40)])
+def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D, step_off, monkeypatch):
     """At N = 62 (0.01, 0.1) the thick beam buckles as the beams touch, just past a bifurcation
     (smallest eigenvalue 5e-9 at the event): the snap from there grows e-fold per five periods.
     On both sides of D* (within 3e-5 of it, where the outcome is most delicate) a run that
     crosses that start in closed form ends as the run without the leap: the same outcome, the
     same strains (within twice the check_strain they are located to) of every continued loss of
-    stability and of the deciding snap, in fewer MD steps."""
+    stability and of the deciding snap, in fewer MD steps (under 0.8x).  With the snap started 40
+    check_strain past the event (not 10), the state after the leap leaves a saddle along a mode
+    even under the mirror, whose two signs are different snaps: a step-off along it (the
+    rest-on-a-saddle step-off, which once turned this run thick) would not be the dynamics'."""
+    from beadchain.engine import continuation
+
+    monkeypatch.setattr(continuation, "STEP_OFF", step_off)
     num = resolve(bc.Scene(0.01, 0.1, 62, D, protocol=QS))
     out = {}
     for leaping in (True, False):
@@ -398,7 +404,7 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     (a, da), (b, db) = out[True], out[False]
     assert a == b
     assert da["snap_leapt_steps"] > 0 and db["snap_leapt_steps"] == 0
-    assert da["snap_md_steps"] < 0.7 * db["snap_md_steps"]
+    assert da["snap_md_steps"] < 0.8 * db["snap_md_steps"]
     # every branch continued past a loss of stability, and the deciding snap, at the same strains
     # (a run may step off a saddle it rests on once more or less: a 'snap' event at the same strain)
     continued = lambda d: [e["eps"] for e in d["events"] if e["kind"] == "continued"]

@@ -894,6 +894,7 @@ class ContinuationRun:
                     found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
                     resting = None
                     leapt = None
+                    mode = None
                     if found is None:
                         K = self.solver.stiffness(qq)
                         if not K.stable and np.max(np.abs(qq - start)) < LEAP_NEAR * abs(self.s.kick):
@@ -905,13 +906,18 @@ class ContinuationRun:
                         # step-off) can come to rest on a state unstable to an antisymmetric mode,
                         # which the dynamics alone never leaves: step off along that mode too
                         if leapt is None and not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
-                            lam, v = softest(K.H)
-                            self.events.append(Event(eps, "snap", lam, self.parity(v) > 0))
+                            lam, mode = softest(K.H)
+                        if mode is not None and self.parity(mode) > 0 and self._leaving(qq, eps, mode):
+                            # a mode even under the mirror: its two signs are different snaps, and the
+                            # state is already leaving along one of them: the dynamics' to carry on
+                            mode = None
+                        if mode is not None:
+                            self.events.append(Event(eps, "snap", lam, self.parity(mode) > 0))
                             # each time the beams are found resting there again (an unstable mode
                             # so soft that its growth from the step-off takes longer than the
                             # dynamics waits), the step-off along it is ten times larger: the state
                             # moves along the same unstable manifold, skipping the slow linear start
-                            resting = qq + boost * self.s.kick * v / np.max(np.abs(v))
+                            resting = qq + boost * self.s.kick * mode / np.max(np.abs(mode))
                             boost = min(10.0 * boost, MAX_BOOST)
                     lmp.commands_list(["fix snap_nve free nve"])
                     first = True
@@ -1005,6 +1011,16 @@ class ContinuationRun:
         vel[ff.free_local, :2] = np.reshape(vn, (-1, 2))
         self.leapt_steps += int(round(tau / self.s.dt))
         return qn
+
+    def _leaving(self, q: np.ndarray, eps: float, v: np.ndarray) -> bool:
+        """Whether q, next to a saddle with unstable mode v, is already leaving it along v: its
+        departure from the saddle (Newton's, within NEARBY t) along v is at least half the kick,
+        far above round-off.  A state resting on the saddle is not leaving it."""
+        found = self._unstable_equilibrium(q, eps, NEARBY * self.scene.t)
+        if found is None:
+            return False
+        along = float(v @ (q - found[0])) / float(v @ v)
+        return abs(along) * float(np.max(np.abs(v))) >= 0.5 * abs(self.s.kick)
 
     def _unstable_equilibrium(self, q: np.ndarray, eps: float, near: float):
         """An unstable equilibrium within ``near`` of q by Newton's method with a fresh Hessian at

@@ -2,11 +2,13 @@
 """A slow snap with and without its linear start crossed in closed form (ContinuationRun.leap).
 
     python benchmarks/continuation/slow_snap.py [--t 0.01 --T 0.1 --N 62] [--D 0.171954 --D 0.171996] [--repeat 1]
+    python benchmarks/continuation/slow_snap.py --D 0.171996 --step-off 40 --out slow_snap_step_off.md
 
 For each D one quasi-static run with the leap (the default) and one without, alternating, in one
 process (the approach path computed before the clock starts): outcome, the strains of the
 continued losses of stability and of the deciding snap, MD steps, time crossed in closed form and
-wall time. Writes slow_snap.md.
+wall time. Writes slow_snap.md. ``--step-off`` sets how many check_strain past a located loss of
+stability the snap starts (the engine's STEP_OFF, 10): an investigation, not a setting.
 """
 import argparse
 import os
@@ -40,13 +42,19 @@ def main():
     ap.add_argument("--N", type=int, default=62)
     ap.add_argument("--D", type=float, action="append", default=None)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--step-off", type=int, default=None)
     ap.add_argument("--out", default=str(HERE / "slow_snap.md"))
     args = ap.parse_args()
     import beadchain as bc
+    from beadchain.engine import continuation
+
+    if args.step_off is not None:
+        continuation.STEP_OFF = args.step_off
     from beadchain.engine.numerics import resolve
 
     lines = [f"N = {args.N} ({args.t:g}, {args.T:g}): one quasi-static run per row, with and without the leap "
-             f"alternating, median wall of {args.repeat}, {os.cpu_count()} cores, one process.", "",
+             f"alternating, median wall of {args.repeat}, {os.cpu_count()} cores, one process; snaps start "
+             f"{continuation.STEP_OFF} check_strain past each located loss of stability.", "",
              "| D | leap | outcome | continued at | deciding snap at | snap MD steps | crossed (MD steps) | wall s |",
              "|---|---|---|---|---|---|---|---|"]
     for D in args.D or [0.171954, 0.171996]:
