@@ -622,7 +622,7 @@ class ContinuationRun:
         self.leapt_steps = 0  # the snaps' time crossed in closed form (ContinuationRun.leap), in MD steps
         self.leaping = True  # False: the snaps' dynamics from their start, as a check of the leap
         self.accepted = 0
-        n1 = scene.N - 1
+        n1 = scene.N - 1  # a free coordinate's mass (a bead's, rho w tau l), thin beam first
         self.mass = np.concatenate([np.full(2 * n1, scene.t / scene.N), np.full(2 * n1, scene.T / scene.N)])
         self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
         self.start = time.perf_counter()
@@ -859,7 +859,7 @@ class ContinuationRun:
         v = lmp.numpy.extract_atom("v")
         v[:, :] = 0.0
         start = q.copy()
-        m = dict(thin=self.scene.t / self.scene.N, thick=self.scene.T / self.scene.N)
+        m = dict(thin=self.mass[0], thick=self.mass[-1])
         lmp.commands_list([
             f"timestep {self.s.dt:.17g}",
             "fix snap_nve free nve",
@@ -945,9 +945,8 @@ class ContinuationRun:
             v = lmp.numpy.extract_atom("v")
             v[:, :] = 0.0
 
-    def leap(self, q: np.ndarray, eps: float, tau_max: float, v0: Optional[np.ndarray] = None):
-        """The start of a snap from q (at rest, or moving at v0), crossed in closed form: (q, v,
-        time) or None.
+    def leap(self, q: np.ndarray, eps: float, tau_max: float, v0: np.ndarray):
+        """The start of a snap from q moving at v0, crossed in closed form: (q, v, time) or None.
 
         A snap that steps off a barely unstable equilibrium x_s (just past a bifurcation, where the
         smallest eigenvalue is of order check_strain) grows along its unstable modes at their linear
@@ -965,11 +964,10 @@ class ContinuationRun:
             return None
         xs, K, f0 = found
         motion = LinearMotion(K.H, self.mass, self.s.gamma)
-        if not motion.unstable or motion.rate <= 0:
+        if not motion.unstable:
             return None
         tol = LEAP * self.scene.protocol.force_tol
         d0 = q - xs
-        v0 = np.zeros_like(q) if v0 is None else v0
         target = 2.0 * np.max(np.abs(d0))
         best = None
         tau, dtau = 0.0, 0.125 / motion.rate

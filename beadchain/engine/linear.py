@@ -43,20 +43,13 @@ class LinearMotion:
         q, g = self.q, self.gamma
         qt = q * tau
         small = np.abs(qt) < 1e-8
-        with np.errstate(over="ignore", invalid="ignore"):
+        e = math.exp(-0.5 * g * tau)
+        c = b0 + 0.5 * g * a0
+        with np.errstate(over="ignore", invalid="ignore"):  # (a time past any use overflows: NaN, not a warning)
             ch = np.cosh(qt)
             # sinh(q t) / q, and q sinh(q t), with their limits where q t -> 0 (a critically damped mode)
             shq = np.where(small, tau, np.sinh(qt) / np.where(small, 1.0, q))
             qsh = np.where(small, q * qt, q * np.sinh(qt))
-        e = math.exp(-0.5 * g * tau)
-        c = b0 + 0.5 * g * a0
-        with np.errstate(over="ignore", invalid="ignore"):  # (a time past any use overflows: NaN, not a warning)
             a = e * (a0 * ch + c * shq)
             b = e * (-0.5 * g * (a0 * ch + c * shq) + a0 * qsh + c * ch)
         return self.s * (self.U @ a.real), self.s * (self.U @ b.real)
-
-    def along_unstable(self, d: np.ndarray) -> np.ndarray:
-        """The part of displacement d along the unstable modes (w < 0)."""
-        k = int(np.sum(self.w < 0))
-        U = self.U[:, :k]
-        return self.s * (U @ (U.T @ (d / self.s)))
