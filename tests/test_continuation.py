@@ -107,6 +107,51 @@ def test_hessian_is_symmetric_before_symmetrising():
     assert np.allclose(0.5 * (A + A.T), H, rtol=0, atol=1e-12 * np.max(np.abs(A)))
 
 
+@pytest.mark.parametrize("N,depth", [(2, 2e-4), (4, 2e-4), (62, 0.0), (62, 2e-4), (62, 5e-3)])
+def test_the_batched_hessian_is_the_one_by_one_hessian_bit_for_bit(N, depth):
+    """The Hessian whose displaced states one LAMMPS call evaluates in copies of the pair equals,
+    bit for bit, the one from a force call per state: the copies touch only themselves and their
+    forces are the scene's.  Apart (depth 0: one call at N = 62), in contact (more colours than a
+    call holds), and at a second D and strain through the same copies (their end beads moved)."""
+    scene = bc.Scene(0.02, 0.03, N, 0.07, protocol=QS)
+    with tempfile.TemporaryDirectory() as tmp:
+        ff = LammpsForceField(scene, Path(tmp), resolve(scene))
+        other = LammpsForceField(scene.replace(D=0.09), Path(tmp) / "other", resolve(scene))
+        try:
+            for field, eps in ((ff, 0.004), (other, 0.005), (ff, 0.004), (ff, 0.006)):
+                field.set_strain(eps)
+                q = _touching_state(field, eps, depth) if depth > 0 else field.q_straight(eps)
+                assert (len(field.contact_pairs(q)) > 0) == (depth > 0)
+                calls = field.batch_calls
+                H = field.hessian(q, 1e-6 * scene.t)
+                assert field.batch_calls - calls == -(-4 * len(field.colours(q, 1e-6 * scene.t)) // field.batch.copies)
+                assert np.array_equal(H, field.hessian_one_by_one(q, 1e-6 * scene.t))
+            assert ff.batch is other.batch  # one set of copies per pair and process
+        finally:
+            ff.close()
+            other.close()
+
+
+def test_the_saddle_free_step_is_the_absolute_eigenvalue_solve():
+    """|H|^-1 f from the softest eigenpairs and a Cholesky factor equals the one from every
+    eigenpair, with one, three and (more than it computes, so every eigenpair) six negative
+    eigenvalues: to 1e-8, where the condition number 1e7 of |H| allows either about 2e-9."""
+    from beadchain.engine.continuation import absolute_solve
+
+    rng = np.random.default_rng(3)
+    n = 60
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    f = rng.standard_normal(n)
+    for negative in (1, 3, 6):
+        w = np.concatenate([-np.geomspace(1e-6, 1e-1, negative), np.geomspace(1e-4, 10.0, n - negative)])
+        H = (Q * w) @ Q.T
+        expected = Q @ ((Q.T @ f) / np.abs(w))
+        ws, V, dq = absolute_solve(H, f)
+        assert np.allclose(ws[:negative], np.sort(w)[:negative], rtol=1e-8, atol=1e-12)
+        assert abs(abs(V[:, 0] @ Q[:, np.argmin(w)]) - 1.0) < 1e-8  # the most negative mode
+        assert np.max(np.abs(dq - expected)) < 1e-8 * np.max(np.abs(expected))
+
+
 @pytest.mark.parametrize("N,D,side", [(2, 0.1180, "thick"), (2, 0.1186, "thin"), (4, 0.1225, "thick"),
                                       (4, 0.1233, "thin")])
 def test_outcomes_on_both_sides_of_dstar(N, D, side):

@@ -85,6 +85,7 @@ LEAP = 1e4
 LEAP_NEAR = 10.0  # that equilibrium lies within this x kick of the snap's start
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
+ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
 RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
 RITZ_SWEEPS = 2
 
@@ -267,9 +268,7 @@ class Solver:
             if K.stable:  # positive definite: the saddle-free step is the Newton step
                 dq = K.solve(f)
             else:
-                w, V = scipy.linalg.eigh(H, check_finite=False)
-                aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
-                dq = V @ ((V.T @ f) / aw)
+                w, V, dq = absolute_solve(H, f)
                 if at_rest:
                     if away is None:
                         return None
@@ -283,6 +282,31 @@ class Solver:
             if np.max(np.abs(q - q0)) > radius:
                 return None
         return None
+
+
+def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES):
+    """|H|^-1 f, |H| the matrix of H's eigenvectors with the absolute values of its eigenvalues
+    (the saddle-free Newton step), and the softest eigenpairs (w, V) found on the way.
+
+    H has few negative eigenvalues: the k softest eigenpairs, where the k-th is positive, hold them
+    all, and |H| = H + sum over them of 2 |w| v v^T, factorised by Cholesky.  That is a third of the
+    cost of every eigenpair; they are computed where the k softest are all negative, or |H| is
+    numerically singular (an eigenvalue below 1e-12 of the largest, which is then floored there)."""
+    n = H.shape[0]
+    if n > 2 * k:
+        w, V = scipy.linalg.eigh(H, subset_by_index=[0, k - 1], check_finite=False)
+        if w[-1] > 0:
+            neg = w < 0
+            Vn = V[:, neg]
+            try:
+                cho = scipy.linalg.cho_factor(H + (Vn * (-2.0 * w[neg])) @ Vn.T, check_finite=False)
+            except np.linalg.LinAlgError:
+                cho = None
+            if cho is not None and np.min(np.abs(w)) > 1e-12 * np.max(np.abs(np.diag(H))):
+                return w, V, scipy.linalg.cho_solve(cho, f, check_finite=False)
+    w, V = scipy.linalg.eigh(H, check_finite=False)
+    aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
+    return w, V, V @ ((V.T @ f) / aw)
 
 
 def ritz(K: Stiffness, V: Optional[np.ndarray], k: int = RITZ_VECTORS, sweeps: int = RITZ_SWEEPS):
@@ -566,9 +590,13 @@ KEEP_PATHS = 8
 
 
 def forget_paths():
-    """Drop the approach paths kept in this process (for timed searches from nothing)."""
+    """Drop the approach paths (and the force engine's copies) kept in this process (for timed
+    searches from nothing)."""
     while _PATHS:
         _PATHS.popitem()[1].ff.close()
+    from .forcefield import forget_copies
+
+    forget_copies()
 
 
 def approach_path(scene: Scene, num: Numerics, s: Settings) -> ApproachPath:
@@ -1059,7 +1087,8 @@ class ContinuationRun:
         did itself, and says where it started (``resumed_at``: the strain, and the other run's
         counts and wall time up to there)."""
         path = self._path
-        out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, hessians=self.solver.hessians,
+        out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, copies_calls=self.ff.batch_calls,
+                   hessians=self.solver.hessians,
                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
                    snap_leapt_steps=self.leapt_steps,
                    floored=self.solver.floored + (0 if path is None else path.solver.floored),

@@ -10,8 +10,12 @@ with ``pre no`` would not recompute the forces after the positions changed.
 The Hessian of the free coordinates is a central difference of LAMMPS's forces over a colouring
 of its sparsity pattern: a node of a chain couples only to the nodes within two places of it
 (bending), and a thin bead to the thick beads it touches (contact).  Nodes whose coupled sets do
-not overlap are displaced together, so a Hessian costs 4 force calls per colour (x and y, plus and
-minus), 20 for two chains apart (five colours each, shared), a few more in contact.
+not overlap are displaced together, so a Hessian needs forces at 4 states per colour (x and y, plus
+and minus), 20 for two chains apart (five colours each, shared), a few more in contact.  Those
+states are evaluated in one LAMMPS call, not one each: a second instance holds that many copies
+of the pair in the same place, each touching only itself (:func:`beadchain.engine.inputs.copy_exclusions`),
+and one ``run 1`` gives the forces of every copy, each copy's bit for bit those of the scene at its
+state.  At N = 62 that call costs about as much as five of the scene alone, not twenty.
 :mod:`beadchain.model.energy` is the independent statement of the same energy that this Hessian is
 tested against (tests/test_continuation.py).
 
@@ -26,10 +30,44 @@ from typing import Optional
 import numpy as np
 
 from ..model.energy import chain_positions
-from ..model.scene import Scene
+from ..model.scene import D_MAX, Scene
 from .inputs import box, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
+
+
+def colouring(n: int, pairs: np.ndarray) -> list:
+    """The colour groups of two chains of n free nodes each, thin first, with contacts ``pairs``
+    (free node indices): per group its nodes, the Hessian rows their displacements reach, and
+    which node each row belongs to (see :meth:`LammpsForceField.colours`)."""
+    nodes = 2 * n
+    nb = [set() for _ in range(nodes)]
+    for c in (0, n):
+        for i in range(n):
+            for k in (i + 1, i + 2):
+                if k < n:
+                    nb[c + i].add(c + k)
+                    nb[c + k].add(c + i)
+    for a, b in pairs:
+        nb[a].add(b)
+        nb[b].add(a)
+    reach = [nb[i] | {i} for i in range(nodes)]
+    groups: list = []
+    used: list = []  # per colour: the nodes whose forces it already touches
+    for i in range(nodes):
+        for c, touched in enumerate(used):
+            if not (reach[i] & touched):
+                groups[c].append(i)
+                touched |= reach[i]
+                break
+        else:
+            groups.append([i])
+            used.append(set(reach[i]))
+    out = []
+    for group in groups:
+        rows = [np.array(sorted(2 * k + d for k in reach[i] for d in (0, 1))) for i in group]
+        out.append((np.array(group), np.concatenate(rows), np.concatenate([np.full(len(r), i) for r, i in zip(rows, group)])))
+    return out
 
 
 class OutsideBox(ArithmeticError):
@@ -69,6 +107,7 @@ class LammpsForceField:
         self._inside = min(-b["xlo"], b["xhi"], -b["ylo"], b["yhi"])
         self.calls = 0
         self._colour_cache: dict = {}
+        self._plans: dict = {}
         self._fixed = np.setdiff1d(np.arange(2 * self.per), self.free_ids)
         self._cached: dict = {}
         # the library's extract_atom with a return type of its own (the module's handle has its
@@ -79,6 +118,8 @@ class LammpsForceField:
         self._extract.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
         self._extract.restype = ctypes.POINTER(ctypes.c_void_p)
         self.eps = None
+        self.batch = copies_of(self.scene, numerics)
+        self.batch_calls = 0
         self.set_strain(0.0)
 
     def array(self, name: str) -> np.ndarray:
@@ -119,13 +160,17 @@ class LammpsForceField:
         full[self.free_ids] = np.reshape(q, (-1, 2))
         return full
 
-    def _place(self, q: np.ndarray):
-        xy = np.reshape(q, (-1, 2))
+    def _check_inside(self, q: np.ndarray):
         # never hand LAMMPS a bead outside its box (or a NaN): its neighbour binning does not check
         # (first against the box's inscribed square: two reductions, where the full test is 10 us)
         if not (q.max() < self._inside and q.min() > -self._inside):
+            xy = np.reshape(q, (-1, 2))
             if not ((xy > self._lo).all() and (xy < self._hi).all()):  # (a NaN fails every comparison)
                 raise OutsideBox("a bead left the box")
+
+    def _place(self, q: np.ndarray):
+        self._check_inside(q)
+        xy = np.reshape(q, (-1, 2))
         x = self.array("x")
         if self._free_runs is None:
             x[self.free_local, :2] = xy
@@ -155,7 +200,9 @@ class LammpsForceField:
         """(thin free index, thick free index) pairs closer than the contact distance plus margin."""
         xy = np.reshape(q, (-1, 2))
         n = len(self.free_j)
-        d = np.linalg.norm(xy[:n, None, :] - xy[None, n:, :], axis=2)
+        dx = xy[:n, None, 0] - xy[None, n:, 0]
+        dy = xy[:n, None, 1] - xy[None, n:, 1]
+        d = np.sqrt(dx * dx + dy * dy)
         a, b = np.nonzero(d < 0.5 * (self.scene.t + self.scene.T) + margin)
         return np.column_stack([a, n + b])
 
@@ -168,46 +215,75 @@ class LammpsForceField:
         key = pairs.tobytes()
         cached = self._colour_cache.get(key)
         if cached is None:
-            cached = self._colour(pairs)
+            cached = colouring(len(self.free_j), pairs)
             if len(self._colour_cache) > 64:
                 self._colour_cache.clear()
             self._colour_cache[key] = cached
         return cached
 
-    def _colour(self, pairs: np.ndarray) -> list:
-        n = len(self.free_j)
-        nodes = 2 * n
-        nb = [set() for _ in range(nodes)]
-        for c in (0, n):
-            for i in range(n):
-                for k in (i + 1, i + 2):
-                    if k < n:
-                        nb[c + i].add(c + k)
-                        nb[c + k].add(c + i)
-        for a, b in pairs:
-            nb[a].add(b)
-            nb[b].add(a)
-        reach = [nb[i] | {i} for i in range(nodes)]
-        groups: list = []
-        used: list = []  # per colour: the nodes whose forces it already touches
-        for i in range(nodes):
-            for c, touched in enumerate(used):
-                if not (reach[i] & touched):
-                    groups[c].append(i)
-                    touched |= reach[i]
-                    break
-            else:
-                groups.append([i])
-                used.append(set(reach[i]))
-        out = []
-        for group in groups:
-            rows = [np.array(sorted(2 * k + d for k in reach[i] for d in (0, 1))) for i in group]
-            out.append((np.array(group), np.concatenate(rows), np.concatenate([np.full(len(r), i) for r, i in zip(rows, group)])))
-        return out
-
     def hessian(self, q: np.ndarray, h: float) -> np.ndarray:
         """The Hessian of the energy in the free coordinates at q: central differences of the
-        forces with step ``h`` over the colour groups, symmetrised."""
+        forces with step ``h`` over the colour groups, symmetrised.  The displaced states are
+        evaluated in batches of ``copies`` by one LAMMPS call each (the same numbers as
+        :meth:`hessian_one_by_one`, in a fraction of its time); ``calls`` counts the states."""
+        for shifted in (q + h, q - h):  # every displaced state inside the box (as forces() asks)
+            self._check_inside(shifted)
+        with self.batch.lock:  # (one instance per pair and process: one Hessian at a time)
+            return self._hessian_batched(q, h)
+
+    def _hessian_batched(self, q: np.ndarray, h: float) -> np.ndarray:
+        batch = self.batch
+        lmp = batch.lmp
+        x = lmp.numpy.extract_atom("x")
+        if batch.strain != (self.scene.D, self.eps):  # (the copies serve every force field of the pair)
+            fixed = np.tile(self.straight(self.eps)[self._fixed], (batch.copies, 1))
+            x[batch.fixed, 0] = fixed[:, 0]
+            x[batch.fixed, 1] = fixed[:, 1]
+            batch.strain = (self.scene.D, self.eps)
+        bf = batch.free
+        H = np.zeros((self.n, self.n))
+        for displaced, plus, minus, entries, f_plus, f_minus, states in self._batches(q, h):
+            X = np.tile(q, (batch.copies, 1))  # each job's state +h in one copy, -h in the next
+            X.flat[plus] = q[displaced] + h
+            X.flat[minus] = q[displaced] - h
+            x[bf, 0] = X[:, 0::2]
+            x[bf, 1] = X[:, 1::2]
+            lmp.command("run 1 pre no post no")
+            self.batch_calls += 1
+            self.calls += states
+            F = lmp.numpy.extract_atom("f")[bf, :2].reshape(-1)
+            H.flat[entries] = -(F[f_plus] - F[f_minus]) / (2.0 * h)  # d(gradient)
+            x = lmp.numpy.extract_atom("x")  # (where LAMMPS keeps it after the run)
+        return 0.5 * (H + H.T)
+
+    def _batches(self, q: np.ndarray, h: float) -> list:
+        """The batched Hessian's plan for the colouring at q, per LAMMPS call: the coordinates
+        displaced, where they sit in the copies' states (+h, -h), and the Hessian entries with
+        the forces (in the copies' flat forces) whose difference they are.  Kept per colouring."""
+        colours = self.colours(q, h)
+        plan = self._plans.get(id(colours))
+        if plan is not None and plan[0] is colours:
+            return plan[1]
+        n = self.n
+        jobs = [(2 * nodes + comp, rows, 2 * owner + comp) for nodes, rows, owner in colours for comp in (0, 1)]
+        per_call = self.batch.copies // 2
+        batches = []
+        for first in range(0, len(jobs), per_call):
+            chunk = jobs[first:first + per_call]
+            cat = np.concatenate
+            displaced = cat([idx for idx, _, _ in chunk])
+            plus = cat([2 * s * n + idx for s, (idx, _, _) in enumerate(chunk)])
+            entries = cat([rows * n + col for _, rows, col in chunk])
+            f_plus = cat([2 * s * n + rows for s, (_, rows, _) in enumerate(chunk)])
+            batches.append((displaced, plus, plus + n, entries, f_plus, f_plus + n, 2 * len(chunk)))
+        if len(self._plans) > 64:
+            self._plans.clear()
+        self._plans[id(colours)] = (colours, batches)
+        return batches
+
+    def hessian_one_by_one(self, q: np.ndarray, h: float) -> np.ndarray:
+        """:meth:`hessian` with every displaced state evaluated by a force call of its own (the
+        check of the batched one)."""
         H = np.zeros((self.n, self.n))
         for nodes, rows, owner in self.colours(q, h):
             for comp in (0, 1):
@@ -223,3 +299,64 @@ class LammpsForceField:
             self.lmp.close()
         except Exception:  # pragma: no cover
             pass
+
+
+class Copies:
+    """A LAMMPS instance holding ``copies`` copies of a pair in the same place, each touching only
+    itself: one force call evaluates the pair at as many states (the batched Hessian of
+    :class:`LammpsForceField`).  Its box holds the pair at any D up to D_MAX, so one instance
+    serves every force field of the pair in a process (each writes every position it uses)."""
+
+    def __init__(self, scene: Scene, numerics: Numerics):
+        import tempfile
+
+        # as many copies as a Hessian of the chains apart has displaced states: one call serves it
+        self.copies = 4 * len(colouring(scene.N - 1, np.empty((0, 2), dtype=int)))
+        wide = scene.replace(D=D_MAX)
+        with tempfile.TemporaryDirectory(prefix="beadchain-copies-") as tmp:  # (read once, as LAMMPS starts)
+            paths = write_inputs(wide, Path(tmp), standalone=False, numerics=numerics, copies=self.copies)
+            self.lmp = new_instance()
+            self.lmp.file(str(paths["input"]))
+        self.lmp.command("run 0 post no")
+        ids = np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)
+        local = np.argsort(ids)  # local index of atom ID i + 1
+        per = scene.N + 3
+        j = np.arange(per) - 1
+        free_j = np.nonzero((j >= 1) & (j <= scene.N - 1))[0]
+        free_ids = np.concatenate([free_j, per + free_j])
+        fixed_ids = np.setdiff1d(np.arange(2 * per), free_ids)
+        rows = np.arange(self.copies)[:, None] * (2 * per)
+        self.free = local[rows + free_ids[None, :]]  # (copy, free node): local index
+        self.fixed = local[rows + fixed_ids[None, :]].ravel()
+        self.strain = None  # the (D, eps) whose end beads are in place
+        import threading
+
+        self.lock = threading.Lock()
+
+    def close(self):
+        try:
+            self.lmp.close()
+        except Exception:  # pragma: no cover
+            pass
+
+
+_COPIES: dict = {}
+KEEP_COPIES = 8
+
+
+def copies_of(scene: Scene, numerics: Numerics) -> Copies:
+    """The pair's :class:`Copies` (one per pair and process, the last KEEP_COPIES kept)."""
+    key = (scene.t, scene.T, scene.N, scene.Ec)
+    batch = _COPIES.pop(key, None)
+    if batch is None:
+        batch = Copies(scene, numerics)
+    _COPIES[key] = batch
+    while len(_COPIES) > KEEP_COPIES:
+        _COPIES.pop(next(iter(_COPIES))).close()
+    return batch
+
+
+def forget_copies():
+    """Close the copies kept in this process (for timed searches from nothing)."""
+    while _COPIES:
+        _COPIES.popitem()[1].close()

@@ -121,9 +121,13 @@ def initial_offsets(scene: Scene, numerics: Numerics) -> tuple:
     return tuple(out)
 
 
-def build_topology(scene: Scene, numerics: Numerics | None = None, start=None) -> Topology:
+def build_topology(scene: Scene, numerics: Numerics | None = None, start=None, copies: int = 1) -> Topology:
     """Beads, bonds, angles and ID ranges.  ``start`` (from beadchain.engine.approach) gives
-    positions relative to each beam's centre line and velocities, in atom-ID order."""
+    positions relative to each beam's centre line and velocities, in atom-ID order.
+
+    ``copies`` > 1 repeats the pair that many times, in the same place: copy r's atom IDs follow
+    copy r - 1's, and its atom types are 2 r + 1 (thin) and 2 r + 2 (thick), so that the input
+    can keep each copy's contact to itself (:func:`copy_exclusions`).  The ID ranges are copy 0's."""
     N = scene.N
     per = N + 3
     atoms, bonds, angles = [], [], []
@@ -149,9 +153,21 @@ def build_topology(scene: Scene, numerics: Numerics | None = None, start=None) -
         ids[f"{name}_j0"] = first + 1  # the atom ID of node j = 0 (j = ID - this)
         ids[f"{name}_lo"] = (first, first + 1)  # j = -1, 0
         ids[f"{name}_hi"] = (first + N + 1, first + N + 2)  # j = N, N+1
+    n = len(atoms)
+    for r in range(1, copies):
+        off = r * n
+        atoms += [dict(a, id=a["id"] + off, type=a["type"] + 2 * r) for a in atoms[:n]]
+        bonds += [(b[0], b[1] + off, b[2] + off) for b in bonds[:2 * (per - 1)]]
+        angles += [(a[0], a[1] + off, a[2] + off, a[3] + off) for a in angles[:4 * (per - 2)]]
     ids["lo"] = " ".join(str(i) for i in ids.pop("thin_lo") + ids.pop("thick_lo"))
     ids["hi"] = " ".join(str(i) for i in ids.pop("thin_hi") + ids.pop("thick_hi"))
     return Topology(atoms, bonds, angles, ids)
+
+
+def copy_exclusions(copies: int) -> list:
+    """The atom-type pairs (thin of one copy, thick of another) whose contact the input excludes:
+    each copy of the pair touches only itself (within a beam, contact is excluded anyway)."""
+    return [(2 * a + 1, 2 * b + 2) for a in range(copies) for b in range(copies) if a != b]
 
 
 def bending_table_rows(kb: float, n: int = TABLE_POINTS):
@@ -254,14 +270,18 @@ def box(scene: Scene) -> dict:
 
 
 def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | None = None,
-           numerics: Numerics | None = None, start=None) -> dict:
+           numerics: Numerics | None = None, start=None, copies: int = 1) -> dict:
     """Render the three files' texts; ``files`` names them as the input script refers to them.
 
     ``start`` (a :class:`beadchain.engine.driver.SavedState`) starts the run from a saved state
-    before contact (see beadchain.engine.approach); default: eps = 0, at rest.
+    before contact (see beadchain.engine.approach); default: eps = 0, at rest.  ``copies`` > 1
+    (quasi-static only): that many non-interacting copies of the pair in one instance, whose
+    forces one LAMMPS call evaluates at as many states (the force engine's batched Hessian).
     """
     num = numerics or resolve(scene)
-    topo = build_topology(scene, num, start)
+    if copies != 1 and (num.protocol != "quasistatic" or standalone or dump is not None or start is not None):
+        raise ValueError("copies of the pair are the quasi-static force engine's, without dump, start or run control")
+    topo = build_topology(scene, num, start, copies)
     thin, thick = BeamConstants(scene.t, scene.N), BeamConstants(scene.T, scene.N)
     title = f"t={scene.t:g} T={scene.T:g} N={scene.N} D={scene.D:g} Ec={scene.Ec:g}"
     env = _environment()
@@ -296,9 +316,11 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
         thermo_every=max(num.check_every, num.max_steps // 100),
         standalone=standalone,
         dump=dump,
+        copies=copies,
+        exclusions=copy_exclusions(copies),
     )
     data = env.get_template("beads.data.j2").render(
-        title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, box=box(scene),
+        title=title, atoms=topo.atoms, bonds=topo.bonds, angles=topo.angles, n_angle_types=4, n_atom_types=2 * copies, box=box(scene),
         velocities=start is not None,
     )
     table = _table_text(thin.kb, thick.kb)
@@ -307,7 +329,7 @@ def render(scene: Scene, files: dict, standalone: bool = False, dump: dict | Non
 
 
 def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | None = None,
-                 numerics: Numerics | None = None, start=None) -> dict:
+                 numerics: Numerics | None = None, start=None, copies: int = 1) -> dict:
     """Write input, data and table files into ``folder``; returns their paths.
 
     File names inside the input are relative to ``folder`` when standalone
@@ -325,7 +347,7 @@ def write_inputs(scene: Scene, folder, standalone: bool = True, dump: dict | Non
         names = {key: path.name for key, path in paths.items()}
     else:
         names = {key: str(path.resolve()) for key, path in paths.items()}
-    texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics, start=start)
+    texts = render(scene, names, standalone=standalone, dump=dump, numerics=numerics, start=start, copies=copies)
     if standalone:
         # a user's folder: never through a symlink, never over a file that is not ours, each file
         # complete or not there (beadchain.files)

@@ -4,8 +4,8 @@ the snaps' LAMMPS dynamics, the rest.
 
     python benchmarks/continuation/profile_run.py [--t 0.02 --T 0.03 --N 62 --D 0.0735644] [--repeat 3]
 
-Each part is timed inclusively (a Hessian's force calls are counted in both rows) in one process,
-the approach path computed before the clock starts; median of --repeat runs. Writes profile.md.
+Each part is timed inclusively in one process, the approach path (and the force engine's copies of
+the pair) made before the clock starts; median of --repeat runs. Writes profile.md.
 """
 import argparse
 import statistics
@@ -34,8 +34,8 @@ def one(scene, num):
                 parts[name] += time.perf_counter() - t0
         return wrapper
 
-    ff.forces = timed("force calls (LAMMPS run 1 and the copies in and out)", ff.forces)
-    ff.hessian = timed("Hessians (coloured central differences, force calls included)", ff.hessian)
+    ff.forces = timed("force calls (LAMMPS run 1 on the scene, positions in and forces out)", ff.forces)
+    ff.hessian = timed("Hessians (coloured central differences, their states batched in copies of the pair)", ff.hessian)
     C.Stiffness.__init__ = timed("factorisations (Cholesky or LU)", C.Stiffness.__init__)
     C.Stiffness.solve = timed("solves", C.Stiffness.solve)
     C.scipy.linalg.eigh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigh)
@@ -76,7 +76,8 @@ def main():
     totals = [r[1] for r in results]
     names = sorted({k for r in results for k in r[2]}, key=lambda k: -statistics.median(r[2].get(k, 0.0) for r in results))
     lines = [f"N = {args.N} ({args.t:g}, {args.T:g}), D = {args.D:g}: outcome {outcome}; median of {args.repeat} runs, "
-             f"{os.cpu_count()} cores, one process. {diag['strain_steps']} strain steps, {diag['force_calls']} force calls, "
+             f"{os.cpu_count()} cores, one process. {diag['strain_steps']} strain steps, {diag['force_calls']} states "
+             f"evaluated ({diag['copies_calls']} of the Hessians' LAMMPS calls among them), "
              f"{diag['hessians']} Hessians, {diag['newton_iterations']} Newton iterations, {len(diag['events'])} losses of "
              f"stability ({sum(e['kind'] == 'snap' for e in diag['events'])} snaps, {diag['snap_md_steps']} MD steps).", "",
              "| part (inclusive) | seconds | share of the run |", "|---|---|---|",
