@@ -13,7 +13,9 @@ Per (t, T, N):
   / 10 and / 100, rate / 4 and / 16, the antisymmetric imperfection at two sizes.
 
 Writes regimes.csv (one row per pair and N, appended as each finishes: an interrupted run
-resumes where it stopped) and regimes.md (the table) into --out.  A row's final_protocol is
+resumes where it stopped) and regimes.md (the table) into --out; regimes.md shows the
+quasi-static default's D* beside the references too (from --quasistatic, the regime bench's
+table; `--report-only` rewrites regimes.md alone).  A row's final_protocol is
 the default search's final settings as JSON (rows made before that column have none), the
 value to pass to --beyond-protocol for a reference beyond them; an older regimes.csv is
 rewritten with today's columns before rows are added to it.
@@ -28,6 +30,8 @@ from pathlib import Path
 
 from _csvrows import append_rows, case_key
 from _fresh import fresh_search
+
+QS_CSV = Path(__file__).resolve().parents[1] / "benchmarks" / "continuation" / "regimes_qs.csv"
 
 # (t, T): T/t from 1.2 to 10, t + T from 0.03 to 0.15
 PAIRS = [
@@ -50,6 +54,9 @@ def main():
     ap.add_argument("--pair", action="append", default=None, help="t,T (repeatable); default: the regime set")
     ap.add_argument("--only-default", action="store_true", help="skip the converged reference")
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--quasistatic", default=str(QS_CSV),
+                    help="the quasi-static default's D* per pair (benchmarks/continuation/report.py's regimes_qs.csv), "
+                         "shown beside the references in regimes.md")
     ap.add_argument("--redo-default", action="store_true",
                     help="search the default again for the rows of --N / --pair that have one (for example after a "
                          "change of the default settings), keeping their converged reference; diff and within_* are "
@@ -145,7 +152,7 @@ def main():
                     print(json.dumps(row), flush=True)
                 append_rows(csv_path, FIELDS, [row])
                 done[(N, t, T)] = row
-    write_report(csv_path, out / "regimes.md")
+    write_report(csv_path, out / "regimes.md", Path(args.quasistatic))
 
 
 def reference_protocol(start=None):
@@ -216,28 +223,36 @@ def _settings(push, rate_factor) -> str:
         return "-"
 
 
-def write_report(csv_path: Path, md_path: Path):
+def write_report(csv_path: Path, md_path: Path, qs_path: Path = QS_CSV):
     with open(csv_path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     rows.sort(key=lambda r: (int(r["N"]), float(r["ratio"]), float(r["sum"])))
+    qs = {}
+    if qs_path.is_file():
+        with open(qs_path, newline="") as fh:
+            qs = {case_key(r): r for r in csv.DictReader(fh)}
     import beadchain as bc
     from beadchain.search.start import FAST_BANDS
 
     standard = reference_protocol()
-    lines = ["# Default D* against a slow converged search, by regime", "",
-             "Default: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
+    lines = ["# D* by regime: the quasi-static default and the dynamic protocol, beside a slow converged search", "",
+             "Quasi-static (the default of `beadchain dstar`): tol 1e-4, verified (strain step / 4, Newton tolerance "
+             "/ 10, difference step / 10, step-off / 10, damping x 2 and / 2), median wall of 3 fresh searches "
+             f"(`{qs_path.name}`, written by `benchmarks/continuation/report.py --from-bench`); `qs - conv` = "
+             "quasi-static - converged, `within`: |qs - conv| <= its err + the converged err.", "",
+             "Dynamic: tol 1e-4, verified (push / 10, rate / 4, imperfection / 10 at the final bracket), fresh "
              "caches, from the first settings by regime (`beadchain dstar` without a rate: rate_factor "
              f"{' or '.join(sorted({f'{rf:g}' for *_, rf in FAST_BANDS}))} in the bands of beadchain/search/start.py, "
              f"{bc.Protocol().rate_factor:g} elsewhere; rows made before them started at {bc.Protocol().rate_factor:g}, "
-             "the column `default ended at` shows where each ended). Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
-             "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = default - converged.", "",
+             "the column `dynamic ended at` shows where each ended). Converged: push / 10, rate / 4 of the default, tol 5e-5, verified in turn (push / 100, "
+             "rate / 16, imperfection at 1e-4 and 1e-5). `diff` = dynamic - converged.", "",
              f"A reference starts at push / 10 and rate / 4 of the default protocol "
              f"({_settings(standard.push, standard.rate_factor)}), or, where the "
              "default search refined its settings and the reference was made with `--beyond-final`, of the settings "
              "the default ended at (column `ref from`): then it is slower than anything the default used.", "",
-             "| N | t | T | T/t | t+T | default D* | err | status | runs | wall s | default ended at | converged D* | "
-             "its err | runs | wall s | ref from | diff | ok |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| N | t | T | T/t | t+T | quasi-static D* | err | wall s | qs - conv | within | dynamic D* | err | status | "
+             "runs | wall s | dynamic ended at | converged D* | its err | runs | wall s | ref from | diff | ok |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     superseded = []
     for r in rows:
         ref_from = "-"
@@ -248,7 +263,15 @@ def write_report(csv_path: Path, md_path: Path):
         ok = "-"
         if r.get("diff") not in (None, ""):
             ok = "yes" if r["within_1e-4"] == "1" and r["within_err"] == "1" else "NO"
+        q = qs.get(case_key(r), {})
+        q_diff, q_ok = "-", "-"
+        if q.get("qs_dstar") not in (None, "") and r.get("ref_dstar") not in (None, ""):
+            d = float(q["qs_dstar"]) - float(r["ref_dstar"])
+            q_diff = f"{d:+.1e}"
+            q_ok = "yes" if abs(d) <= float(q["qs_err"]) + float(r["ref_err"]) else "NO"
         lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {_f(r['ratio'], '.3g')} | {_f(r['sum'], '.3g')} | "
+                     f"{_f(q.get('qs_dstar'), '.6f')} | {_f(q.get('qs_err'), '.1e')} | {_f(q.get('qs_wall_s'), '.1f')} | "
+                     f"{q_diff} | {q_ok} | "
                      f"{_f(r.get('dstar'), '.6f')} | {_f(r.get('err'), '.1e')} | {r.get('status') or '-'} | "
                      f"{r.get('runs') or '-'} | {r.get('wall_s') or '-'} | {_settings(r.get('final_push'), r.get('final_rate_factor'))} | "
                      f"{_f(r.get('ref_dstar'), '.6f')} | "

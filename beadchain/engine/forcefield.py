@@ -15,7 +15,8 @@ and minus), 20 for two chains apart (five colours each, shared), a few more in c
 states are evaluated in one LAMMPS call, not one each: a second instance holds that many copies
 of the pair in the same place, each touching only itself (:func:`beadchain.engine.inputs.copy_exclusions`),
 and one ``run 1`` gives the forces of every copy, each copy's bit for bit those of the scene at its
-state.  At N = 62 that call costs about as much as five of the scene alone, not twenty.
+state.  At N = 62 a Hessian of the chains apart takes about 0.6 ms so, against 1.4 ms with a call
+per state.
 :mod:`beadchain.model.energy` is the independent statement of the same energy that this Hessian is
 tested against (tests/test_continuation.py).
 
@@ -34,6 +35,17 @@ from ..model.scene import D_MAX, Scene
 from .inputs import box, write_inputs
 from .lammps import new_instance
 from .numerics import Numerics
+
+
+def layout(N: int) -> tuple:
+    """The bead numbering of a pair of N-segment chains (N + 3 beads each, thin first, in atom-ID
+    order from 0): the positions j = 1..N-1 within a chain, the free beads' and the fixed ones'
+    (end nodes and clamp beads) 0-based atom IDs."""
+    per = N + 3
+    j = np.arange(per) - 1
+    free_j = np.nonzero((j >= 1) & (j <= N - 1))[0]
+    free_ids = np.concatenate([free_j, per + free_j])
+    return free_j, free_ids, np.setdiff1d(np.arange(2 * per), free_ids)
 
 
 def colouring(n: int, pairs: np.ndarray) -> list:
@@ -90,9 +102,7 @@ class LammpsForceField:
         self.lmp.command("run 0 post no")  # set up once: neighbour lists, forces
         ids = np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)
         self.local = np.argsort(ids)  # local index of atom ID i + 1
-        j = np.arange(self.per) - 1
-        self.free_j = np.nonzero((j >= 1) & (j <= N - 1))[0]  # positions within a chain of j = 1..N-1
-        self.free_ids = np.concatenate([self.free_j, self.per + self.free_j])  # 0-based atom-ID order
+        self.free_j, self.free_ids, self._fixed = layout(N)
         self.free_local = self.local[self.free_ids]
         # LAMMPS keeps atoms in ID order here (atom_modify sort 0): the free beads of both chains are
         # then two runs of local indices, written and read as slices, not index arrays
@@ -108,7 +118,6 @@ class LammpsForceField:
         self.calls = 0
         self._colour_cache: dict = {}
         self._plans: dict = {}
-        self._fixed = np.setdiff1d(np.arange(2 * self.per), self.free_ids)
         self._cached: dict = {}
         # the library's extract_atom with a return type of its own (the module's handle has its
         # return type reset by every extract_atom call): a row-pointer array, read for its first row
@@ -320,12 +329,8 @@ class Copies:
         self.lmp.command("run 0 post no")
         ids = np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)
         local = np.argsort(ids)  # local index of atom ID i + 1
-        per = scene.N + 3
-        j = np.arange(per) - 1
-        free_j = np.nonzero((j >= 1) & (j <= scene.N - 1))[0]
-        free_ids = np.concatenate([free_j, per + free_j])
-        fixed_ids = np.setdiff1d(np.arange(2 * per), free_ids)
-        rows = np.arange(self.copies)[:, None] * (2 * per)
+        _, free_ids, fixed_ids = layout(scene.N)
+        rows = np.arange(self.copies)[:, None] * (2 * (scene.N + 3))
         self.free = local[rows + free_ids[None, :]]  # (copy, free node): local index
         self.fixed = local[rows + fixed_ids[None, :]].ravel()
         self.strain = None  # the (D, eps) whose end beads are in place

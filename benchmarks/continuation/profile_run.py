@@ -77,7 +77,7 @@ def main():
     names = sorted({k for r in results for k in r[2]}, key=lambda k: -statistics.median(r[2].get(k, 0.0) for r in results))
     lines = [f"N = {args.N} ({args.t:g}, {args.T:g}), D = {args.D:g}: outcome {outcome}; median of {args.repeat} runs, "
              f"{os.cpu_count()} cores, one process. {diag['strain_steps']} strain steps, {diag['force_calls']} states "
-             f"evaluated ({diag['copies_calls']} of the Hessians' LAMMPS calls among them), "
+             f"evaluated (those of the Hessians in {diag['copies_calls']} LAMMPS calls), "
              f"{diag['hessians']} Hessians, {diag['newton_iterations']} Newton iterations, {len(diag['events'])} losses of "
              f"stability ({sum(e['kind'] == 'snap' for e in diag['events'])} snaps, {diag['snap_md_steps']} MD steps).", "",
              "| part (inclusive) | seconds | share of the run |", "|---|---|---|",

@@ -31,7 +31,7 @@ def main():
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "tol_cost.md"))
     args = ap.parse_args()
-    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["2,0.026,0.072", "62,0.02,0.03"])]
+    pairs = [tuple(float(v) for v in p.split(",")) for p in (args.pair or ["2,0.026,0.072", "4,0.026,0.072", "62,0.02,0.03"])]
     lines = [f"Verified D* searches (default protocol), fresh caches, {args.workers} workers, {os.cpu_count()} cores; "
              f"tol 1e-4 and 1e-6 alternating, median of {args.repeat}.", "",
              "| N | t | T | D* at 1e-4 (err) | D* at 1e-6 (err) | runs | wall 1e-4 s | wall 1e-6 s | ratio |",
