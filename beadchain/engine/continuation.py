@@ -884,7 +884,7 @@ class ContinuationRun:
         limit = int(SNAP_PERIODS * period / self.s.dt)
         ff.set_strain(eps)
         ff._place(q)
-        v = lmp.numpy.extract_atom("v")
+        v = ff.array("v")
         v[:, :] = 0.0
         start = q.copy()
         m = dict(thin=self.mass[0], thick=self.mass[-1])
@@ -906,7 +906,7 @@ class ContinuationRun:
                 first = False
                 done += chunk
                 self.md_steps += chunk
-                x = lmp.numpy.extract_atom("x")
+                x = ff.array("x")
                 qq = np.array(x[ff.free_local, :2]).ravel()
                 if not np.all(np.isfinite(qq)):
                     raise SimulationError(f"the snap's dynamics at eps = {eps:.6g} blew up (lower --dt-factor)")
@@ -956,7 +956,7 @@ class ContinuationRun:
                     elif resting is not None:
                         qq = resting
                         settled = SETTLED * scale
-                        v = lmp.numpy.extract_atom("v")
+                        v = ff.array("v")
                         v[:, :] = 0.0
                     else:
                         settled *= 0.01  # not yet: try again once the motion has died down further
@@ -970,7 +970,7 @@ class ContinuationRun:
             # (snap_nve is defined anew first: an error in a settling test leaves it unfixed)
             lmp.commands_list(["fix snap_nve free nve", "unfix snap_nve", "unfix snap_damp_thin",
                                "unfix snap_damp_thick", "run 0 post no"])
-            v = lmp.numpy.extract_atom("v")
+            v = ff.array("v")
             v[:, :] = 0.0
 
     def leap(self, q: np.ndarray, eps: float, tau_max: float, v0: np.ndarray):
@@ -1074,7 +1074,7 @@ class ContinuationRun:
         return None
 
     def _kinetic(self) -> float:
-        v = self.ff.lmp.numpy.extract_atom("v")
+        v = self.ff.array("v")
         vv = np.array(v[self.ff.free_local, :2])
         n = len(self.ff.free_j)
         return 0.5 * (self.scene.t * np.sum(vv[:n] ** 2) + self.scene.T * np.sum(vv[n:] ** 2)) / self.scene.N
