@@ -109,3 +109,31 @@ def test_check_floor_only_observes(monkeypatch, N, D, side):
     n = coarse.numerics
     assert abs(coarse.eps_snap - fine.eps_snap) <= n["rate"] * n["dt"] * n["check_every_after"]
     assert len(coarse.series) < len(fine.series)
+
+
+def test_the_outcome_rule_on_one_sample_is_the_rule_on_arrays():
+    """The state code of one sample (the continuation's, with the thresholds at its strain) and of
+    the array rule are the rule of MODEL.md (a beam flipped past half a free beam's deflection; the
+    thick beam's snap counts while the thin one still bows to +x, the thin one's while the thick one
+    bows to -x; both flipped: apart) on every combination of each beam short of, at and past its
+    threshold, on both sides; each code occurs: 0 undecided, 1 thick, 2 thin, 3 apart."""
+    from beadchain.model.outcome import code, state, threshold
+
+    num = dict(eb_thin=0.002, eb_thick=0.01, floor_thin=0.0002, floor_thick=0.001)
+    eps = np.array([0.001, 0.012, 0.05])
+    seen = set()
+    for e in eps:
+        th_thin = float(threshold(e, num["eb_thin"], num["floor_thin"]))
+        th_thick = float(threshold(e, num["eb_thick"], num["floor_thick"]))
+        values_thin = [-2 * th_thin, -th_thin, -0.5 * th_thin, 0.0, 0.5 * th_thin, 2 * th_thin]
+        values_thick = [-2 * th_thick, -0.5 * th_thick, 0.0, th_thick, 2 * th_thick]
+        grid = np.array([(a, b) for a in values_thin for b in values_thick])
+        codes = state(np.full(len(grid), e), grid[:, 0], grid[:, 1], num)
+        for (a, b), got in zip(grid, codes):
+            thin_flipped, thick_flipped = a < -th_thin, b > th_thick  # past half a free beam's deflection
+            expected = (3 if thin_flipped and thick_flipped else 1 if thick_flipped and a > 0
+                        else 2 if thin_flipped and b < 0 else 0)
+            assert got == expected
+            assert int(code(float(a), float(b), th_thin, th_thick)) == expected
+            seen.add(expected)
+    assert seen == {0, 1, 2, 3}

@@ -48,7 +48,7 @@ import scipy.linalg
 
 from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
-from ..model.outcome import state as outcome_state
+from ..model.outcome import code as outcome_code, threshold as outcome_threshold
 from ..model.scene import Scene
 from .forcefield import LammpsForceField, OutsideBox
 from .inputs import write_frame
@@ -631,6 +631,7 @@ class ContinuationRun:
         threadpool_limits(1)  # matrices of a few hundred rows: threads cost more than they give
         self.scene, self.num = scene, num
         self.thresholds = {k: getattr(num, k) for k in ("eb_thin", "eb_thick", "floor_thin", "floor_thick")}
+        self._at = None  # (strain, its thresholds) of the outcome rule, last asked for
         self.s = Settings.of(scene, num)
         if resume is not None and dump_path is not None:
             raise ParameterError("dump", str(dump_path), "a run resumed at its first snap has no trajectory before it")
@@ -686,7 +687,7 @@ class ContinuationRun:
 
     def observe(self, eps: float, q: np.ndarray, contact: bool) -> int:
         dthin, dthick = self.deflections(q)
-        st = int(outcome_state(np.array([eps]), np.array([dthin]), np.array([dthick]), self.thresholds)[0])
+        st = int(outcome_code(dthin, dthick, *self._thresholds(eps)))
         self.rows.append((eps, dthin, dthick, float(contact), float(st)))
         if self.dump_path is not None:
             self.ff.set_strain(eps)
@@ -695,8 +696,17 @@ class ContinuationRun:
             self.frame_eps.append(float(eps))
         return st
 
+    def _thresholds(self, eps: float) -> tuple:
+        """The outcome rule's thresholds (thin, thick) at strain eps, kept for the last strain (a
+        snap observes many states at one)."""
+        if self._at is None or self._at[0] != eps:
+            th = self.thresholds
+            self._at = (eps, float(outcome_threshold(eps, th["eb_thin"], th["floor_thin"])),
+                        float(outcome_threshold(eps, th["eb_thick"], th["floor_thick"])))
+        return self._at[1:]
+
     def touching(self, q: np.ndarray) -> bool:
-        return len(self.ff.contact_pairs(q)) > 0
+        return self.ff.touching(q)
 
     def _budget(self, eps: float):
         if time.perf_counter() - self.start > self.wall_limit:

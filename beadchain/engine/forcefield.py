@@ -207,13 +207,20 @@ class LammpsForceField:
 
     def contact_pairs(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """(thin free index, thick free index) pairs closer than the contact distance plus margin."""
+        a, b = np.nonzero(self._distances(q) < 0.5 * (self.scene.t + self.scene.T) + margin)
+        return np.column_stack([a, len(self.free_j) + b])
+
+    def touching(self, q: np.ndarray) -> bool:
+        """Whether any thin bead is closer to a thick one than the contact distance (a contact pair)."""
+        return bool((self._distances(q) < 0.5 * (self.scene.t + self.scene.T)).any())
+
+    def _distances(self, q: np.ndarray) -> np.ndarray:
+        """Centre distances of every (thin free bead, thick free bead)."""
         xy = np.reshape(q, (-1, 2))
         n = len(self.free_j)
         dx = xy[:n, None, 0] - xy[None, n:, 0]
         dy = xy[:n, None, 1] - xy[None, n:, 1]
-        d = np.sqrt(dx * dx + dy * dy)
-        a, b = np.nonzero(d < 0.5 * (self.scene.t + self.scene.T) + margin)
-        return np.column_stack([a, n + b])
+        return np.sqrt(dx * dx + dy * dy)
 
     def colours(self, q: np.ndarray, h: float = 0.0) -> list:
         """Groups of free nodes whose forces' responses do not overlap (a distance-2 colouring of

@@ -21,10 +21,14 @@ def state(eps, dthin, dthick, num: dict):
     """State code per sample (arrays), from the thresholds of the run's numerics."""
     dthin = np.asarray(dthin, dtype=float)
     dthick = np.asarray(dthick, dtype=float)
-    thick_flipped = dthick > threshold(eps, num["eb_thick"], num["floor_thick"])
-    thin_flipped = dthin < -threshold(eps, num["eb_thin"], num["floor_thin"])
-    s = np.zeros(np.shape(dthin), dtype=int)
-    s[thick_flipped & ~thin_flipped & (dthin > 0)] = 1
-    s[thin_flipped & ~thick_flipped & (dthick < 0)] = 2
-    s[thin_flipped & thick_flipped] = 3
-    return s
+    return code(dthin, dthick, threshold(eps, num["eb_thin"], num["floor_thin"]),
+                threshold(eps, num["eb_thick"], num["floor_thick"]))
+
+
+def code(dthin, dthick, thin_threshold, thick_threshold):
+    """The state code from the deflections and the thresholds at their strain (arrays, or one
+    sample as numbers: a snap's, whose strain and so thresholds stay put)."""
+    thick_flipped = dthick > thick_threshold
+    thin_flipped = dthin < -thin_threshold
+    both = thin_flipped & thick_flipped
+    return np.where(both, 3, np.where(thin_flipped & (dthick < 0), 2, np.where(thick_flipped & (dthin > 0), 1, 0)))
