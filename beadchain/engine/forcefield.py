@@ -25,6 +25,8 @@ j = 1..N-1 first, then the thick beam; the end nodes and clamp beads sit where t
 """
 from __future__ import annotations
 
+import tempfile
+import threading
 from pathlib import Path
 from typing import Optional
 
@@ -324,8 +326,6 @@ class Copies:
     serves every force field of the pair in a process (each writes every position it uses)."""
 
     def __init__(self, scene: Scene, numerics: Numerics):
-        import tempfile
-
         # as many copies as a Hessian of the chains apart has displaced states: one call serves it
         self.copies = 4 * len(colouring(scene.N - 1, np.empty((0, 2), dtype=int)))
         wide = scene.replace(D=D_MAX)
@@ -341,8 +341,6 @@ class Copies:
         self.free = local[rows + free_ids[None, :]]  # (copy, free node): local index
         self.fixed = local[rows + fixed_ids[None, :]].ravel()
         self.strain = None  # the (D, eps) whose end beads are in place
-        import threading
-
         self.lock = threading.Lock()
 
     def close(self):
