@@ -265,10 +265,9 @@ def write_report(csv_path: Path, md_path: Path, qs_path: Path = QS_CSV):
             ok = "yes" if r["within_1e-4"] == "1" and r["within_err"] == "1" else "NO"
         q = qs.get(case_key(r), {})
         q_diff, q_ok = "-", "-"
-        if q.get("qs_dstar") not in (None, "") and r.get("ref_dstar") not in (None, ""):
-            d = float(q["qs_dstar"]) - float(r["ref_dstar"])
-            q_diff = f"{d:+.1e}"
-            q_ok = "yes" if abs(d) <= float(q["qs_err"]) + float(r["ref_err"]) else "NO"
+        if q.get("diff") not in (None, ""):  # (report.py's comparison with the same reference)
+            q_diff = f"{float(q['diff']):+.1e}"
+            q_ok = "yes" if q["within_errs"] == "True" else "NO"
         lines.append(f"| {r['N']} | {r['t']} | {r['T']} | {_f(r['ratio'], '.3g')} | {_f(r['sum'], '.3g')} | "
                      f"{_f(q.get('qs_dstar'), '.6f')} | {_f(q.get('qs_err'), '.1e')} | {_f(q.get('qs_wall_s'), '.1f')} | "
                      f"{q_diff} | {q_ok} | "

@@ -50,7 +50,7 @@ from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
 from ..model.outcome import code as outcome_code, threshold as outcome_threshold
 from ..model.scene import Scene
-from .forcefield import LammpsForceField, OutsideBox
+from .forcefield import LammpsForceField, OutsideBox, forget_copies
 from .inputs import write_frame
 from .linear import LinearMotion
 from .numerics import Numerics
@@ -594,8 +594,6 @@ def forget_paths():
     searches from nothing)."""
     while _PATHS:
         _PATHS.popitem()[1].ff.close()
-    from .forcefield import forget_copies
-
     forget_copies()
 
 

@@ -84,6 +84,32 @@ def colouring(n: int, pairs: np.ndarray) -> list:
     return out
 
 
+class AtomArrays:
+    """An instance's per-atom arrays ('x', 'v', 'f') as NumPy views, each kept while LAMMPS keeps
+    the array where it was (its address is asked for at every use, from the library directly:
+    under a microsecond, against ten or more for a new view)."""
+
+    def __init__(self, lmp):
+        import ctypes
+
+        self.lmp = lmp
+        # the library's extract_atom with a return type of its own (the module's handle has its
+        # return type reset by every extract_atom call): a row-pointer array, read for its first row
+        self._extract = lmp.lib["lammps_extract_atom"]
+        self._extract.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
+        self._extract.restype = ctypes.POINTER(ctypes.c_void_p)
+        self._held: dict = {}
+
+    def __call__(self, name: str) -> np.ndarray:
+        rows = self._extract(self.lmp.lmp, name.encode())
+        addr = rows[0] if rows else None  # where the data block starts
+        held = self._held.get(name)
+        if held is None or held[0] != addr:
+            held = (addr, self.lmp.numpy.extract_atom(name))
+            self._held[name] = held
+        return held[1]
+
+
 class OutsideBox(ArithmeticError):
     """A trial state put a bead outside the simulation box (a diverging iteration)."""
 
@@ -120,30 +146,15 @@ class LammpsForceField:
         self.calls = 0
         self._colour_cache: dict = {}
         self._plans: dict = {}
-        self._cached: dict = {}
-        # the library's extract_atom with a return type of its own (the module's handle has its
-        # return type reset by every extract_atom call): a row-pointer array, read for its first row
-        import ctypes
-
-        self._extract = self.lmp.lib["lammps_extract_atom"]
-        self._extract.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
-        self._extract.restype = ctypes.POINTER(ctypes.c_void_p)
+        self._arrays = AtomArrays(self.lmp)
         self.eps = None
         self.batch = copies_of(self.scene, numerics)
         self.batch_calls = 0
         self.set_strain(0.0)
 
     def array(self, name: str) -> np.ndarray:
-        """LAMMPS's per-atom array ``name`` ('x', 'v', 'f') as a NumPy view, kept while LAMMPS keeps
-        the array where it was (its address is asked for at every use, from the library directly:
-        under a microsecond, against ten for a new view)."""
-        rows = self._extract(self.lmp.lmp, name.encode())
-        addr = rows[0] if rows else None  # where the data block starts
-        held = self._cached.get(name)
-        if held is None or held[0] != addr:
-            held = (addr, self.lmp.numpy.extract_atom(name))
-            self._cached[name] = held
-        return held[1]
+        """LAMMPS's per-atom array ``name`` ('x', 'v', 'f') as a NumPy view (:class:`AtomArrays`)."""
+        return self._arrays(name)
 
     # ------------------------------------------------------------------ positions
     def straight(self, eps: float) -> np.ndarray:
@@ -251,8 +262,7 @@ class LammpsForceField:
 
     def _hessian_batched(self, q: np.ndarray, h: float) -> np.ndarray:
         batch = self.batch
-        lmp = batch.lmp
-        x = lmp.numpy.extract_atom("x")
+        x = batch.array("x")
         if batch.strain != (self.scene.D, self.eps):  # (the copies serve every force field of the pair)
             fixed = np.tile(self.straight(self.eps)[self._fixed], (batch.copies, 1))
             x[batch.fixed, 0] = fixed[:, 0]
@@ -266,12 +276,12 @@ class LammpsForceField:
             X.flat[minus] = q[displaced] - h
             x[bf, 0] = X[:, 0::2]
             x[bf, 1] = X[:, 1::2]
-            lmp.command("run 1 pre no post no")
+            batch.lmp.command("run 1 pre no post no")
             self.batch_calls += 1
             self.calls += states
-            F = lmp.numpy.extract_atom("f")[bf, :2].reshape(-1)
+            F = batch.array("f")[bf, :2].reshape(-1)
             H.flat[entries] = -(F[f_plus] - F[f_minus]) / (2.0 * h)  # d(gradient)
-            x = lmp.numpy.extract_atom("x")  # (where LAMMPS keeps it after the run)
+            x = batch.array("x")  # (where LAMMPS keeps it after the run)
         return 0.5 * (H + H.T)
 
     def _batches(self, q: np.ndarray, h: float) -> list:
@@ -334,6 +344,7 @@ class Copies:
             self.lmp = new_instance()
             self.lmp.file(str(paths["input"]))
         self.lmp.command("run 0 post no")
+        self.array = AtomArrays(self.lmp)
         ids = np.asarray(self.lmp.numpy.extract_atom("id")).astype(int)
         local = np.argsort(ids)  # local index of atom ID i + 1
         _, free_ids, fixed_ids = layout(scene.N)

@@ -153,12 +153,12 @@ def build_topology(scene: Scene, numerics: Numerics | None = None, start=None, c
         ids[f"{name}_j0"] = first + 1  # the atom ID of node j = 0 (j = ID - this)
         ids[f"{name}_lo"] = (first, first + 1)  # j = -1, 0
         ids[f"{name}_hi"] = (first + N + 1, first + N + 2)  # j = N, N+1
-    n = len(atoms)
+    pair = (atoms[:], bonds[:], angles[:])
     for r in range(1, copies):
-        off = r * n
-        atoms += [dict(a, id=a["id"] + off, type=a["type"] + 2 * r) for a in atoms[:n]]
-        bonds += [(b[0], b[1] + off, b[2] + off) for b in bonds[:2 * (per - 1)]]
-        angles += [(a[0], a[1] + off, a[2] + off, a[3] + off) for a in angles[:4 * (per - 2)]]
+        off = r * len(pair[0])
+        atoms += [dict(a, id=a["id"] + off, type=a["type"] + 2 * r) for a in pair[0]]
+        bonds += [(b[0], b[1] + off, b[2] + off) for b in pair[1]]
+        angles += [(a[0], a[1] + off, a[2] + off, a[3] + off) for a in pair[2]]
     ids["lo"] = " ".join(str(i) for i in ids.pop("thin_lo") + ids.pop("thick_lo"))
     ids["hi"] = " ".join(str(i) for i in ids.pop("thin_hi") + ids.pop("thick_hi"))
     return Topology(atoms, bonds, angles, ids)
