@@ -421,17 +421,19 @@ def test_the_closed_form_linear_motion_is_the_snaps_dynamics_by_a_saddle(N):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("D,step_off", [(0.171954, 10), (0.171996, 10), (0.17206, 40)])
+@pytest.mark.parametrize("D,step_off", [(0.171954, 40), (0.171996, 40), (0.17206, 40)])
 def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D, step_off, monkeypatch):
     """At N = 62 (0.01, 0.1) the thick beam buckles as the beams touch, just past a bifurcation
-    (smallest eigenvalue 5e-9 at the event): the snap from there grows e-fold per five periods.
-    On both sides of D* (within 3e-5 of it, where the outcome is most delicate) a run that
-    crosses that start in closed form ends as the run without the leap: the same outcome, the
-    same strains (within twice the check_strain they are located to) of every continued loss of
-    stability and of the deciding snap, in fewer MD steps (under 0.8x).  With the snap started 40
-    check_strain past the event (not 10), the state after the leap leaves a saddle along a mode
-    even under the mirror, whose two signs are different snaps: a step-off along it (the
-    rest-on-a-saddle step-off, which once turned this run thick) would not be the dynamics'."""
+    (smallest eigenvalue 5e-9 at the event): a snap from there grows e-fold per five periods.
+    The state steps off 40 check_strain past the event here (at the default 10 the stable state
+    it settles in lies just inside the nearby radius, 0.97 of it, where the saddle-free search
+    finds it: no snap).  On both sides of D* (within 3e-5 of it, where the outcome is most
+    delicate) a run that crosses the snap's start in closed form ends as the run without the
+    leap: the same outcome, the same strains (within twice the check_strain they are located
+    to) of every continued loss of stability and of the deciding snap, in fewer MD steps (under
+    0.8x).  At D = 0.17206 the state after the leap leaves a saddle along a mode even under the
+    mirror, whose two signs are different snaps: a step-off along it (the rest-on-a-saddle
+    step-off, which once turned this run thick) would not be the dynamics'."""
     from beadchain.engine import continuation
 
     monkeypatch.setattr(continuation, "STEP_OFF", step_off)
@@ -457,3 +459,40 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     assert np.allclose(continued(da), continued(db), rtol=0, atol=tol)
     assert da["events"][-1]["kind"] == db["events"][-1]["kind"] == "snap"
     assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol
+
+
+@pytest.mark.parametrize("N,t,T,D", [(4, 0.026, 0.072, 0.1230), (62, 0.02, 0.03, 0.0735644)])
+def test_the_state_a_loss_of_stability_continues_from_is_where_the_dynamics_settles(N, t, T, D):
+    """Where a run continues past a loss of stability from a stable state nearby (the
+    saddle-free search from the kicked state: its steps on the stable side by the chord method,
+    doubled down a negative curvature, cut at the ball's surface), LAMMPS's damped dynamics from
+    the same kicked state (the snap, its settling test's force calls static) comes to rest in
+    that state: within 1e-6 of the distance from the kicked state, at every such event of the
+    run (8 at N = 62 (0.02, 0.03), one at N = 4 (0.026, 0.072)).  Before the settling test held
+    the velocities aside, the damping's force on a creeping state could balance its forces, and
+    the N = 4 run went on from a state 2e4 x the Newton tolerance away from rest."""
+    scene = bc.Scene(t, T, N, D, protocol=QS)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), resolve(scene))
+        try:
+            found = []
+            search = run.solver.saddle_free
+
+            def recorded(q0, eps, radius, away=None):
+                got = search(q0, eps, radius, away)
+                if away is not None and got is not None:
+                    found.append((q0.copy(), eps, got[0].copy()))
+                return got
+
+            run.solver.saddle_free = recorded
+            run.run()
+            run.solver.saddle_free = search
+            assert len(found) >= (8 if N == 62 else 1)
+            for kicked, eps, state in found:
+                settled = run.snap(kicked, eps)
+                assert settled is not None  # it came to rest, undecided
+                travel = np.max(np.abs(state - kicked))
+                assert travel > 1e-3 * t
+                assert np.max(np.abs(settled[0] - state)) < 1e-6 * travel
+        finally:
+            run.close()

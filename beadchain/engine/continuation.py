@@ -73,6 +73,9 @@ STEP_OFF = 10
 # largest node displacement from the kicked state): further is a snap, left to the dynamics
 NEARBY = 0.2
 SADDLE_FREE_ITERATIONS = 40
+# a saddle-free step cut to less than this fraction by the radius's surface: no stable state within it
+SURFACE = 1e-3
+DESCENT = 64.0  # an unstable saddle-free step is doubled along its direction at most to this x itself
 # the snap's dynamics hands back to the continuation once the kinetic energy is below this
 # fraction of the thin beam's compression energy and a stable equilibrium lies nearby
 SETTLED = 1e-6
@@ -266,22 +269,90 @@ class Solver:
             if at_rest and K.stable:
                 return q, K
             if K.stable:  # positive definite: the saddle-free step is the Newton step
-                dq = K.solve(f)
-            else:
-                w, V, dq = absolute_solve(H, f)
-                if at_rest:
-                    if away is None:
-                        return None
-                    v = V[:, 0]
-                    side = 1.0 if float(v @ away) >= 0 else -1.0
-                    dq = dq + side * v * (abs(float(v @ (q - q0))) + np.linalg.norm(away))
-            big = np.max(np.abs(dq))
-            if big > 0.25 * radius:
-                dq *= 0.25 * radius / big
-            q = q + dq
-            if np.max(np.abs(q - q0)) > radius:
+                q = self._chord(q, q0, f, K, radius)
+                if q is None:
+                    return None
+                continue
+            w, V, dq = absolute_solve(H, f)
+            if at_rest:
+                if away is None:
+                    return None
+                v = V[:, 0]
+                side = 1.0 if float(v @ away) >= 0 else -1.0
+                dq = dq + side * v * (abs(float(v @ (q - q0))) + np.linalg.norm(away))
+            dq = self._capped(q - q0, dq, radius)
+            if dq is None:
                 return None
+            q = self._descend(q, dq, q0, radius)
         return None
+
+    @staticmethod
+    def _capped(d: np.ndarray, dq: np.ndarray, radius: float) -> Optional[np.ndarray]:
+        """The step dq from d (the state's offset from the start) cut to at most radius / 4 and,
+        where it would leave the ball of ``radius``, to its surface: a stable state just inside it
+        is still found.  None for a step from the surface outward: none lies within it."""
+        big = np.max(np.abs(dq))
+        if big > 0.25 * radius:
+            dq = dq * (0.25 * radius / big)
+        frac = to_surface(d, dq, radius)
+        return None if frac < SURFACE else frac * dq
+
+    def _chord(self, q: np.ndarray, q0: np.ndarray, f: np.ndarray, K: Stiffness, radius: float):
+        """Newton steps from q with K's factors (the chord method: a force call each, not a
+        Hessian) while each divides the residual by CHORD_RATE and is at most half the step
+        before (a contraction: the iteration stays where K holds): the last state (the caller
+        then takes a fresh Hessian), or None at the ball's surface."""
+        last, step = np.max(np.abs(f) / self.s.ftol), math.inf
+        while True:
+            dq = self._capped(q - q0, K.solve(f), radius)
+            if dq is None:
+                return None
+            size = np.max(np.abs(dq))
+            if size > 0.5 * step:
+                return q
+            q = q + dq
+            self.newton += 1
+            try:
+                f = self.ff.forces(q)
+            except OutsideBox:
+                return None
+            res = np.max(np.abs(f) / self.s.ftol)
+            if res < 1.0 or res > last / CHORD_RATE:
+                return q
+            last, step = res, size
+
+    def _descend(self, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, radius: float) -> np.ndarray:
+        """q + a dq, a = 1, 2, 4, ... doubled while the force along dq at the doubled step is
+        larger still than at the step before (the energy falls ever faster along dq, a negative
+        curvature all the way: a saddle-free step there stops far short of the valley ahead; the
+        doubling stops before the curvature turns, never across a barrier), within the ball of
+        ``radius``: a force call each instead of a saddle-free iteration's Hessian and eigenpairs."""
+        a = 1.0
+        try:
+            pull = float(dq @ self.ff.forces(q + dq))
+            while a < DESCENT and pull > 0.0:
+                nxt = 2.0 * a * dq
+                if to_surface(q - q0, nxt, radius) < 1.0:
+                    break
+                more = float(dq @ self.ff.forces(q + nxt))
+                if not more > pull:
+                    break
+                a, pull = 2.0 * a, more
+        except OutsideBox:
+            pass
+        return q + a * dq
+
+
+def to_surface(d: np.ndarray, dq: np.ndarray, radius: float) -> float:
+    """The largest fraction (at most 1) of the step dq from d that stays within ``radius`` of
+    the origin in every component."""
+    end = d + dq
+    out = np.abs(end) > radius
+    if not np.any(out):
+        return 1.0
+    # each component leaving the ball reaches its face sign(dq) x radius at (that - d) / dq
+    dd, sq = d[out], dq[out]
+    return float(max(0.0, np.min((np.sign(sq) * radius - dd) / sq)))
 
 
 def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES):
@@ -926,6 +997,10 @@ class ContinuationRun:
                     # nearly at rest: a stable equilibrium close by ends the snap (Newton with the
                     # Hessian instead of waiting for the slowest modes to creep in)
                     lmp.commands_list(["unfix snap_nve", "run 0 post no"])
+                    # the velocities held aside: the tests' force calls are static ones (with them,
+                    # the damping's force on a slowly creeping state would balance its forces, and
+                    # a state still moving would pass for one at rest)
+                    moving = self._velocities()
                     # a stable state close by (never far: where the beams go is the dynamics' to say)
                     found = self.solver.saddle_free(qq, eps, radius=NEARBY * self.scene.t)
                     resting = None
@@ -937,7 +1012,7 @@ class ContinuationRun:
                             # this slow, and still by its start: leaving a barely unstable
                             # equilibrium along its unstable modes at their linear rates, which is
                             # crossed in closed form
-                            leapt = self._leap_moving(qq, eps, (limit - done) * self.s.dt)
+                            leapt = self._leap_moving(qq, moving, eps, (limit - done) * self.s.dt)
                         # at rest on a saddle?  A snap that kept the mirror symmetry (a symmetric
                         # step-off) can come to rest on a state unstable to an antisymmetric mode,
                         # which the dynamics alone never leaves: step off along that mode too
@@ -960,13 +1035,13 @@ class ContinuationRun:
                     if found is not None:
                         return found
                     if leapt is not None:
-                        qq = leapt
+                        qq = leapt[0]
+                        self._velocities(leapt[1])
                     elif resting is not None:
-                        qq = resting
+                        qq = resting  # at rest (the velocities stay zero)
                         settled = SETTLED * scale
-                        v = ff.array("v")
-                        v[:, :] = 0.0
                     else:
+                        self._velocities(moving)
                         settled *= 0.01  # not yet: try again once the motion has died down further
                     ff._place(qq)
                 self._budget(eps)
@@ -1027,24 +1102,22 @@ class ContinuationRun:
             target = 2.0 * amp
         return best
 
-    def _leap_moving(self, q: np.ndarray, eps: float, tau_max: float):
-        """:meth:`leap` from the snap's state q, moving at LAMMPS's velocities (no integrator fix
-        defined): the new q, with LAMMPS's velocities those of the leap's end, or None with them
-        as they were.  Its force calls are static ones (the damping's, on the velocities, held
-        aside)."""
-        ff = self.ff
-        vel = ff.array("v")
-        vv = np.array(vel[ff.free_local, :2])
-        vel[ff.free_local, :2] = 0.0
-        leapt = self.leap(q, eps, tau_max, v0=vv.ravel())
-        vel = ff.array("v")
+    def _leap_moving(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
+        """:meth:`leap` from the snap's state q moving at v (LAMMPS's velocities held aside):
+        (q, v) at the leap's end, or None."""
+        leapt = self.leap(q, eps, tau_max, v0=v)
         if leapt is None:
-            vel[ff.free_local, :2] = vv
             return None
         qn, vn, tau = leapt
-        vel[ff.free_local, :2] = np.reshape(vn, (-1, 2))
         self.leapt_steps += int(round(tau / self.s.dt))
-        return qn
+        return qn, vn
+
+    def _velocities(self, v: Optional[np.ndarray] = None) -> np.ndarray:
+        """The free beads' velocities, which are then set to v (zero if None)."""
+        vel = self.ff.array("v")
+        held = np.array(vel[self.ff.free_local, :2]).ravel()
+        vel[self.ff.free_local, :2] = 0.0 if v is None else np.reshape(v, (-1, 2))
+        return held
 
     def _leaving(self, q: np.ndarray, eps: float, v: np.ndarray) -> bool:
         """Whether q, next to a saddle with unstable mode v, is already leaving it along v: its
