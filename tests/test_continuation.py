@@ -496,3 +496,22 @@ def test_the_state_a_loss_of_stability_continues_from_is_where_the_dynamics_sett
                 assert np.max(np.abs(settled[0] - state)) < 1e-6 * travel
         finally:
             run.close()
+
+
+def test_a_step_leaving_the_ball_ends_on_its_surface():
+    """to_surface: the fraction of a step that keeps every component within the radius ends it on
+    the ball's surface (the largest component at the radius), is 1 for a step inside, and 0 for
+    a step from the surface outward (the saddle-free search then stops: no state within)."""
+    from beadchain.engine.continuation import to_surface
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        d = rng.uniform(-0.9, 0.9, size=8)
+        dq = rng.normal(size=8)
+        frac = to_surface(d, dq, 1.0)
+        end = d + frac * dq
+        assert np.max(np.abs(end)) <= 1.0 + 1e-12
+        if frac < 1.0:
+            assert np.max(np.abs(end)) == pytest.approx(1.0, abs=1e-12)
+    assert to_surface(np.zeros(3), np.full(3, 0.1), 1.0) == 1.0
+    assert to_surface(np.array([1.0, 0.0]), np.array([0.5, 0.1]), 1.0) == 0.0

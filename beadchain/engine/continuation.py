@@ -248,8 +248,10 @@ class Solver:
 
     def saddle_free(self, q0: np.ndarray, eps: float, radius: float, away: Optional[np.ndarray] = None):
         """A stable equilibrium near q0 at strain eps by saddle-free Newton steps (absolute eigenvalues in
-        place of the eigenvalues, so negative curvature is descended), each at most radius / 4,
-        never further than ``radius`` from q0: (q, Stiffness) or None.
+        place of the eigenvalues, so negative curvature is descended), each at most radius / 4 (then
+        doubled along itself while the energy falls ever faster along it, :meth:`_descend`; on a
+        stable state followed by chord steps, :meth:`_chord`), never further than ``radius`` from
+        q0 (a step leaving the ball ends on its surface): (q, Stiffness) or None.
 
         Near a saddle the forces along its unstable mode can be below the force tolerance (a
         small step-off on a barely unstable state).  With ``away`` (the step-off), the iteration
