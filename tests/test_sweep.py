@@ -256,3 +256,14 @@ def test_search_workers_runs_the_tasks_in_process_with_multi_section(tmp_path):
     # N = 2 is Bellini's truss: lambda 1.206-1.208 at every T/t in the paper sweep (data/results)
     assert abs(row["dstar"] / 0.07 - 1.2068) < 0.002
     assert run_sweep(tasks, db, search_workers=2)["skipped"] == 1
+
+
+def test_the_queue_puts_the_longest_searches_first():
+    """Sweep tasks go to the workers largest N first, then most unequal beams first (the
+    searches measured longest), keeping the given order among equals."""
+    from beadchain.study.sweep import expected_order
+
+    tasks = [dict(N=2, t=0.02, T=0.03), dict(N=62, t=0.02, T=0.03), dict(N=62, t=0.0125, T=0.1),
+             dict(N=128, t=0.02, T=0.06), dict(N=4, t=0.01, T=0.1), dict(N=62, t=0.03, T=0.045)]
+    order = sorted(tasks, key=expected_order)
+    assert [(d["N"], d["t"]) for d in order] == [(128, 0.02), (62, 0.0125), (62, 0.02), (62, 0.03), (4, 0.01), (2, 0.02)]

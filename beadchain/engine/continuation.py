@@ -995,6 +995,10 @@ class ContinuationRun:
                 if st in STATE_CODES:
                     return None
                 ke = self._kinetic()
+                if ke > SETTLED * scale:
+                    # moving fast again: where it slows down next, it is tested at the full threshold
+                    # (not at one lowered while it crept from its start)
+                    settled = SETTLED * scale
                 if ke < settled:
                     # nearly at rest: a stable equilibrium close by ends the snap (Newton with the
                     # Hessian instead of waiting for the slowest modes to creep in)

@@ -334,6 +334,12 @@ def make_tasks(pairs: Iterable[tuple], Ns: Sequence[int], tol: float, protocol: 
 SCHEDULER_TIMEOUT = "10s"  # how long --scheduler is tried before it counts as unreachable
 
 
+def expected_order(task: dict) -> tuple:
+    """A task's place in the queue: the largest N first, then the largest T/t (the longest searches
+    first, as measured over the paper sweep; the order of equal keys is kept)."""
+    return (-int(task["N"]), -float(task["T"]) / float(task["t"]))
+
+
 def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: Optional[str] = None,
               progress: bool = True, search_workers: int = 1) -> dict:
     """Run the unfinished tasks on dask, writing each finished one to the database.
@@ -346,7 +352,9 @@ def run_sweep(tasks: List[dict], db, workers: Optional[int] = None, scheduler: O
         raise ParameterError("search_workers", search_workers, "must be an integer >= 1")
     conn = connect(db)
     done = finished_keys(conn)
-    todo = [t for t in tasks if t["key"] not in done]
+    # the longest first (the largest N, then the most unequal beams: the searches measured longest,
+    # docs/performance.md), so that no long search is left running alone at the end
+    todo = sorted((t for t in tasks if t["key"] not in done), key=expected_order)
     summary = dict(total=len(tasks), skipped=len(tasks) - len(todo), finished=0, failed=0)
     if not todo:
         conn.close()
