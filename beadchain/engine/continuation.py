@@ -259,9 +259,11 @@ class Solver:
         until it reaches a stable state: it never stops on a saddle."""
         self.ff.set_strain(eps)
         q = q0.copy()
+        f = None  # the forces at q, where the last step already evaluated them
         for _ in range(SADDLE_FREE_ITERATIONS):
             try:
-                f = self.ff.forces(q)
+                if f is None:
+                    f = self.ff.forces(q)
                 H = self.ff.hessian(q, self.s.h)
             except OutsideBox:
                 return None
@@ -271,9 +273,10 @@ class Solver:
             if at_rest and K.stable:
                 return q, K
             if K.stable:  # positive definite: the saddle-free step is the Newton step
-                q = self._chord(q, q0, f, K, radius)
-                if q is None:
+                got = self._chord(q, q0, f, K, radius)
+                if got is None:
                     return None
+                q, f = got
                 continue
             w, V, dq = absolute_solve(H, f)
             if at_rest:
@@ -285,7 +288,7 @@ class Solver:
             dq = self._capped(q - q0, dq, radius)
             if dq is None:
                 return None
-            q = self._descend(q, dq, q0, radius)
+            q, f = self._descend(q, dq, q0, radius)
         return None
 
     @staticmethod
@@ -302,8 +305,8 @@ class Solver:
     def _chord(self, q: np.ndarray, q0: np.ndarray, f: np.ndarray, K: Stiffness, radius: float):
         """Newton steps from q with K's factors (the chord method: a force call each, not a
         Hessian) while each divides the residual by CHORD_RATE and is at most half the step
-        before (a contraction: the iteration stays where K holds): the last state (the caller
-        then takes a fresh Hessian), or None at the ball's surface."""
+        before (a contraction: the iteration stays where K holds): the last state and its forces
+        (the caller then takes a fresh Hessian there), or None at the ball's surface."""
         last, step = np.max(np.abs(f) / self.s.ftol), math.inf
         while True:
             dq = self._capped(q - q0, K.solve(f), radius)
@@ -311,7 +314,7 @@ class Solver:
                 return None
             size = np.max(np.abs(dq))
             if size > 0.5 * step:
-                return q
+                return q, f
             q = q + dq
             self.newton += 1
             try:
@@ -320,29 +323,32 @@ class Solver:
                 return None
             res = np.max(np.abs(f) / self.s.ftol)
             if res < 1.0 or res > last / CHORD_RATE:
-                return q
+                return q, f
             last, step = res, size
 
-    def _descend(self, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, radius: float) -> np.ndarray:
+    def _descend(self, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, radius: float):
         """q + a dq, a = 1, 2, 4, ... doubled while the force along dq at the doubled step is
         larger still than at the step before (the energy falls ever faster along dq, a negative
         curvature all the way: a saddle-free step there stops far short of the valley ahead; the
         doubling stops before the curvature turns, never across a barrier), within the ball of
-        ``radius``: a force call each instead of a saddle-free iteration's Hessian and eigenpairs."""
-        a = 1.0
+        ``radius``: a force call each instead of a saddle-free iteration's Hessian and eigenpairs.
+        Returns that state and its forces (None where they could not be evaluated)."""
+        a, f = 1.0, None
         try:
-            pull = float(dq @ self.ff.forces(q + dq))
+            f = self.ff.forces(q + dq)
+            pull = float(dq @ f)
             while a < DESCENT and pull > 0.0:
                 nxt = 2.0 * a * dq
                 if to_surface(q - q0, nxt, radius) < 1.0:
                     break
-                more = float(dq @ self.ff.forces(q + nxt))
+                fn = self.ff.forces(q + nxt)
+                more = float(dq @ fn)
                 if not more > pull:
                     break
-                a, pull = 2.0 * a, more
+                a, pull, f = 2.0 * a, more, fn
         except OutsideBox:
             pass
-        return q + a * dq
+        return q + a * dq, f
 
 
 def to_surface(d: np.ndarray, dq: np.ndarray, radius: float) -> float:
