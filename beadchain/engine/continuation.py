@@ -50,6 +50,7 @@ from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
 from ..model.outcome import code as outcome_code, threshold as outcome_threshold
 from ..model.scene import Scene
+from . import band
 from .forcefield import LammpsForceField, OutsideBox, forget_copies
 from .inputs import write_frame
 from .linear import LinearMotion
@@ -122,25 +123,53 @@ class Settings:
 
 class Stiffness:
     """A Hessian and its factorisation: Cholesky where it is positive definite (a stable state), LU
-    otherwise; ``solve`` serves Newton's steps, ``stable`` the acceptance of a state."""
+    otherwise (computed when first needed); ``solve`` serves Newton's steps, ``stable`` the
+    acceptance of a state.  A pair's Hessian of more than a few dozen coordinates is factorised
+    as the band matrix it is (:mod:`beadchain.engine.band`), others as dense matrices."""
 
     def __init__(self, H: np.ndarray):
         self.H = H
+        self.band = band.of(H)
+        self.lu = None
+        if self.band is not None:
+            self.cho = self.band.cholesky()
+            return
         try:
             self.cho = scipy.linalg.cho_factor(H, check_finite=False)
-            self.lu = None
         except np.linalg.LinAlgError:
             self.cho = None
-            self.lu = scipy.linalg.lu_factor(H, check_finite=False)
 
     @property
     def stable(self) -> bool:
         return self.cho is not None
 
     def solve(self, f: np.ndarray) -> np.ndarray:
+        if self.band is not None:
+            return self.band.solve(f)
         if self.cho is not None:
             return scipy.linalg.cho_solve(self.cho, f, check_finite=False)
+        if self.lu is None:
+            self.lu = scipy.linalg.lu_factor(self.H, check_finite=False)
         return scipy.linalg.lu_solve(self.lu, f, check_finite=False)
+
+    def lowest(self) -> float:
+        """The smallest eigenvalue."""
+        return self.band.lowest() if self.band is not None else lowest(self.H)
+
+    def eigenpairs(self, k: int):
+        """The k smallest eigenvalues (ascending) and their eigenvectors (columns)."""
+        if self.band is not None and self.H.shape[0] >= band.EIGEN_MIN_SIZE:
+            return self.band.eigenpairs(k)
+        return scipy.linalg.eigh(self.H, subset_by_index=[0, k - 1], check_finite=False)
+
+    def softest(self):
+        """The smallest eigenvalue and its eigenvector, signed so that its largest entry is positive."""
+        w, V = self.eigenpairs(1)
+        return float(w[0]), signed(V[:, 0])
+
+
+def signed(v: np.ndarray) -> np.ndarray:
+    return -v if v[np.argmax(np.abs(v))] < 0 else v
 
 
 def lowest(H: np.ndarray) -> float:
@@ -150,10 +179,7 @@ def lowest(H: np.ndarray) -> float:
 def softest(H: np.ndarray):
     """The smallest eigenvalue of H and its eigenvector, signed so that its largest entry is positive."""
     w, v = scipy.linalg.eigh(H, subset_by_index=[0, 0], check_finite=False)
-    v = v[:, 0]
-    if v[np.argmax(np.abs(v))] < 0:
-        v = -v
-    return float(w[0]), v
+    return float(w[0]), signed(v[:, 0])
 
 
 class Solver:
@@ -278,7 +304,7 @@ class Solver:
                     return None
                 q, f = got
                 continue
-            w, V, dq = absolute_solve(H, f)
+            w, V, dq = absolute_solve(H, f, K=K)
             if at_rest:
                 if away is None:
                     return None
@@ -363,25 +389,32 @@ def to_surface(d: np.ndarray, dq: np.ndarray, radius: float) -> float:
     return float(max(0.0, np.min((np.sign(sq) * radius - dd) / sq)))
 
 
-def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES):
+def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES, K: Optional[Stiffness] = None):
     """|H|^-1 f, |H| the matrix of H's eigenvectors with the absolute values of its eigenvalues
     (the saddle-free Newton step), and the softest eigenpairs (w, V) found on the way.
 
     H has few negative eigenvalues: the k softest eigenpairs, where the k-th is positive, hold them
     all, and |H| = H + sum over them of 2 |w| v v^T, factorised by Cholesky.  That is a third of the
     cost of every eigenpair; they are computed where the k softest are all negative, or |H| is
-    numerically singular (an eigenvalue below 1e-12 of the largest, which is then floored there)."""
+    numerically singular (an eigenvalue below 1e-12 of the largest, which is then floored there).
+    With ``K``, H's :class:`Stiffness` in band form, the same step is H^-1 on the complement of the
+    negative modes (a banded solve: H^-1 and |H|^-1 agree there) plus their own part."""
     n = H.shape[0]
     if n > 2 * k:
-        w, V = scipy.linalg.eigh(H, subset_by_index=[0, k - 1], check_finite=False)
-        if w[-1] > 0:
+        banded = K is not None and K.band is not None
+        w, V = K.eigenpairs(k) if banded else scipy.linalg.eigh(H, subset_by_index=[0, k - 1], check_finite=False)
+        if w[-1] > 0 and np.min(np.abs(w)) > 1e-12 * np.max(np.abs(np.diag(H))):
             neg = w < 0
             Vn = V[:, neg]
+            if banded:
+                def off(x):  # x without its parts along the negative modes
+                    return x - Vn @ (Vn.T @ x)
+                return w, V, off(K.solve(off(f))) + Vn @ ((Vn.T @ f) / np.abs(w[neg]))
             try:
                 cho = scipy.linalg.cho_factor(H + (Vn * (-2.0 * w[neg])) @ Vn.T, check_finite=False)
             except np.linalg.LinAlgError:
                 cho = None
-            if cho is not None and np.min(np.abs(w)) > 1e-12 * np.max(np.abs(np.diag(H))):
+            if cho is not None:
                 return w, V, scipy.linalg.cho_solve(cho, f, check_finite=False)
     w, V = scipy.linalg.eigh(H, check_finite=False)
     aw = np.maximum(np.abs(w), 1e-12 * np.max(np.abs(w)))
@@ -457,7 +490,7 @@ class Branch:
 
     def smallest(self) -> float:
         if self.lam is None:
-            self.lam = lowest(self.K.H)
+            self.lam = self.K.lowest()
         return self.lam
 
     def predict(self, eps: float) -> np.ndarray:
@@ -503,7 +536,7 @@ def step_along(solver: Solver, branch: Branch, h: float, max_h: float, eps_tol: 
         if found is not None and not found[1].stable:
             # an unstable equilibrium ahead: the smallest eigenvalue crossed zero in between; its
             # linear interpolation says where, and the next trial aims just short of it
-            lam_a, lam_b = branch.smallest(), lowest(found[1].H)
+            lam_a, lam_b = branch.smallest(), found[1].lowest()
             if lam_a > 0 > lam_b:
                 cross = eps_a + h * lam_a / (lam_a - lam_b)
                 branch.crossing = cross
@@ -549,8 +582,9 @@ class ApproachPath:
     # ---- the straight chains' loss of stability
     def _lam(self, eps: float, dofs: np.ndarray) -> float:
         self.ff.set_strain(eps)
-        H = self.ff.hessian(self.ff.q_straight(eps), self.s.h)
-        return float(scipy.linalg.eigvalsh(H[np.ix_(dofs, dofs)], subset_by_index=[0, 0], check_finite=False)[0])
+        H = self.ff.hessian(self.ff.q_straight(eps), self.s.h)[np.ix_(dofs, dofs)]
+        chain = band.of(H, pair=False)  # (one chain: banded in its own order)
+        return chain.lowest() if chain is not None else lowest(H)
 
     def _buckling(self, dofs: np.ndarray, tau: float) -> float:
         """The strain at which the straight chain's smallest eigenvalue crosses zero (to eps_tol / 100)."""
@@ -873,7 +907,7 @@ class ContinuationRun:
         one, else None with ``branch`` moved on to the stable state reached.  ``toward``: the beams
         have not touched yet (a beam's own buckling): the step-off bends it toward the other beam,
         the push -> 0 limit, as on the approach path."""
-        lam, v, seed = self.step_off(branch.K.H)
+        lam, v, seed = self.step_off(branch.K)
         if toward:
             n = self.ff.n // 2
             lean = float(np.mean(v[0:n:2]) - np.mean(v[n::2]))  # thin to +x, thick to -x
@@ -953,11 +987,10 @@ class ContinuationRun:
         """+1 for a mode even under y -> -y (node j <-> N - j, y -> -y), -1 for an odd one."""
         return float(np.sign(np.dot(self.mirror_sign * v[self.mirror_idx], v)))
 
-    def step_off(self, H: np.ndarray):
+    def step_off(self, K: Stiffness):
         """(smallest eigenvalue, its eigenvector, the softest eigenvector of the other parity or
-        None), each signed so that its largest entry is positive."""
-        k = min(SEED_MODES, H.shape[0]) - 1
-        w, V = scipy.linalg.eigh(H, subset_by_index=[0, k], check_finite=False)
+        None) of the stiffness K, each signed so that its largest entry is positive."""
+        w, V = K.eigenpairs(min(SEED_MODES, K.H.shape[0]))
         V = V * np.where(V[np.argmax(np.abs(V), axis=0), np.arange(V.shape[1])] < 0, -1.0, 1.0)
         first = self.parity(V[:, 0])
         other = next((V[:, j] for j in range(1, V.shape[1]) if self.parity(V[:, j]) != first), None)
@@ -1029,7 +1062,7 @@ class ContinuationRun:
                         # step-off) can come to rest on a state unstable to an antisymmetric mode,
                         # which the dynamics alone never leaves: step off along that mode too
                         if leapt is None and not K.stable and np.all(np.abs(ff.forces(qq)) < SADDLE_REST * self.s.ftol):
-                            lam, mode = softest(K.H)
+                            lam, mode = K.softest()
                         if mode is not None and self.parity(mode) > 0 and self._leaving(qq, eps, mode):
                             # a mode even under the mirror: its two signs are different snaps, and the
                             # state is already leaving along one of them: the dynamics' to carry on

@@ -40,6 +40,8 @@ def one(scene, num):
     C.Stiffness.solve = timed("solves", C.Stiffness.solve)
     C.scipy.linalg.eigh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigh)
     C.scipy.linalg.eigvalsh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigvalsh)
+    C.band.Band.eigenpairs = timed("eigenvalues (events, saddle-free steps)", C.band.Band.eigenpairs)
+    C.band.Band.lowest = timed("eigenvalues (events, saddle-free steps)", C.band.Band.lowest)
     run.snap = timed("snaps (LAMMPS damped dynamics, their settling checks included)", run.snap)
     t0 = time.perf_counter()
     outcome, _ = run.run()
@@ -70,7 +72,9 @@ def main():
     for _ in range(args.repeat):
         from beadchain.engine import continuation
 
-        importlib.reload(continuation)  # undo the timing wrappers of the last repeat
+        importlib.reload(continuation.scipy.linalg)  # undo the timing wrappers of the last repeat
+        importlib.reload(continuation.band)
+        importlib.reload(continuation)
         results.append(one(scene, num))
     outcome, _, _, diag = results[-1]
     totals = [r[1] for r in results]
