@@ -461,6 +461,43 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol
 
 
+@pytest.mark.parametrize("N,t,T,D,fewer", [
+    (4, 0.02, 0.025, 0.053005, 0.2),
+    pytest.param(16, 0.02, 0.06, 0.1182558, 0.2, marks=pytest.mark.slow),
+    pytest.param(16, 0.02, 0.06, 0.1183253, 0.2, marks=pytest.mark.slow),
+    pytest.param(8, 0.03, 0.045, 0.1022766, 0.2, marks=pytest.mark.slow),
+    pytest.param(62, 0.01, 0.1, 0.171996, 0.5, marks=pytest.mark.slow),
+])
+def test_a_snap_glided_by_implicit_steps_ends_as_the_dynamics_alone_ends_it(N, t, T, D, fewer):
+    """Snaps that creep for 0.7-1.4 million MD steps (from a barely unstable equilibrium at N = 4,
+    8 and 16, past the ghost of a fold at N = 62), next to D* on both of its sides at N = 16: a run
+    whose slow stretches are crossed by implicit Euler steps (ContinuationRun.glide) ends as the run
+    by the dynamics alone: the same outcome, every continued loss of stability and the deciding
+    snap at the same strains (within twice check_strain), in a small fraction of the MD steps."""
+    scene = bc.Scene(t, T, N, D, protocol=QS)
+    num = resolve(scene)
+    out = {}
+    for gliding in (True, False):
+        with tempfile.TemporaryDirectory() as tmp:
+            run = ContinuationRun(scene, Path(tmp), num)
+            run.gliding = gliding
+            try:
+                out[gliding] = (run.run()[0], run.diagnostics(), run.rows[-1][0])
+                tol = 2.0 * run.s.eps_tol
+            finally:
+                run.close()
+    (a, da, ea), (b, db, eb) = out[True], out[False]
+    assert a == b
+    assert da["snap_glided_steps"] > 0 and db["snap_glided_steps"] == 0
+    assert da["snap_md_steps"] < fewer * db["snap_md_steps"]
+    continued = lambda d: [e["eps"] for e in d["events"] if e["kind"] == "continued"]
+    assert len(continued(da)) == len(continued(db))
+    assert np.allclose(continued(da), continued(db), rtol=0, atol=tol)
+    assert da["events"][-1]["kind"] == db["events"][-1]["kind"] == "snap"
+    assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol
+    assert abs(ea - eb) < tol  # decided at the same strain
+
+
 @pytest.mark.parametrize("N,t,T,D", [(4, 0.026, 0.072, 0.1230), (62, 0.02, 0.03, 0.0735644)])
 def test_the_state_a_loss_of_stability_continues_from_is_where_the_dynamics_settles(N, t, T, D):
     """Where a run continues past a loss of stability from a stable state nearby (the

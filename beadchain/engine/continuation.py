@@ -49,12 +49,12 @@ import scipy.linalg
 from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
 from ..model.outcome import code as outcome_code, threshold as outcome_threshold
-from ..model.scene import Scene
+from ..model.scene import QS_CHECK_STRAIN, Scene
 from . import band
 from .forcefield import LammpsForceField, OutsideBox, forget_copies
 from .inputs import write_frame
 from .linear import LinearMotion
-from .numerics import Numerics
+from .numerics import Numerics, qs_strain_scale
 from .result import STATE_CODES
 
 # the largest strain step, in units of check_strain, after contact and before it
@@ -88,6 +88,16 @@ MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units 
 LEAP = 1e4
 LEAP_NEAR = 10.0  # that equilibrium lies within this x kick of the snap's start
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
+# a snap's slow stretch (ContinuationRun.glide): implicit Euler steps, each with a local error below
+# GLIDE_RTOL of its own displacement (x check_strain / its default: the step check's / 4 holds them
+# to a quarter of that), while they are at least GLIDE_MIN of a period of the thin beam's slowest
+# mode long (shorter, the motion is fast enough for the dynamics to take over)
+GLIDE_RTOL = 0.02
+GLIDE_MIN = 0.025
+# ... and at least this many MD steps long: an implicit step costs a few force calls and
+# factorisations, as much as 100-400 MD steps (N = 62 and 4)
+GLIDE_MIN_STEPS = 2000
+GLIDE_STEPS = 2000  # implicit steps per glide at most
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
 RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
@@ -105,6 +115,7 @@ class Settings:
     gamma: float  # damping rate of the snap's dynamics
     dt: float
     eps_max: float
+    glide_rtol: float  # a glide step's local error, relative to its displacement
 
     @classmethod
     def of(cls, scene: Scene, num: Numerics) -> "Settings":
@@ -113,8 +124,12 @@ class Settings:
         n = 2 * (scene.N - 1)
         ftol = p.force_tol * np.concatenate([np.full(n, theory.push_per_node(scene.t, scene.N, scene.t)),
                                              np.full(n, theory.push_per_node(scene.T, scene.N, scene.T))])
+        # the glide's tolerance follows the event tolerance: the strain-step check (check_strain / 4)
+        # checks the glide's steps too
+        default = QS_CHECK_STRAIN * qs_strain_scale(scene.t, scene.T, scene.N)
         return cls(eps_tol=num.check_strain, ftol=ftol,
-                   h=p.fd_step * scene.t, kick=p.kick * scene.t, gamma=num.gamma, dt=num.dt, eps_max=num.eps_max)
+                   h=p.fd_step * scene.t, kick=p.kick * scene.t, gamma=num.gamma, dt=num.dt, eps_max=num.eps_max,
+                   glide_rtol=GLIDE_RTOL * min(1.0, num.check_strain / default))
 
     def key(self, scene: Scene) -> tuple:
         """What the approach path depends on (not D, not the snap's settings)."""
@@ -761,6 +776,8 @@ class ContinuationRun:
         self.md_steps = 0
         self.leapt_steps = 0  # the snaps' time crossed in closed form (ContinuationRun.leap), in MD steps
         self.leaping = True  # False: the snaps' dynamics from their start, as a check of the leap
+        self.gliding = True  # False: the snaps' slow stretches by their dynamics, as a check of the glide
+        self.glided_steps = 0  # the snaps' time crossed by implicit steps (ContinuationRun.glide), in MD steps
         self.accepted = 0
         n1 = scene.N - 1  # a free coordinate's mass (a bead's, rho w tau l), thin beam first
         self.mass = np.concatenate([np.full(2 * n1, scene.t / scene.N), np.full(2 * n1, scene.T / scene.N)])
@@ -1020,6 +1037,7 @@ class ContinuationRun:
         done = 0
         settled = SETTLED * scale
         boost = 1.0
+        wait, backoff = 0, 1  # chunks until the next try of a glide, and the wait after a failed one
         try:
             while done < limit:
                 lmp.command(f"run {chunk} pre {'yes' if first else 'no'} post no")
@@ -1086,8 +1104,38 @@ class ContinuationRun:
                         qq = resting  # at rest (the velocities stay zero)
                         settled = SETTLED * scale
                     else:
+                        glided = self._glide_moving(qq, moving, eps, (limit - done) * self.s.dt)
+                        if glided is False:
+                            return None
+                        if glided is not None:  # a slow stretch crossed by implicit steps
+                            qq = glided[0]
+                            self._velocities(glided[1])
+                            settled = SETTLED * scale
+                            wait, backoff = 0, 1
+                        else:
+                            self._velocities(moving)
+                            settled *= 0.01  # not yet: try again once the motion has died down further
+                    ff._place(qq)
+                elif self.gliding and ke < SETTLED * scale and wait > 0:
+                    wait -= 1
+                elif self.gliding and ke < SETTLED * scale:
+                    # a creep below the settling test's full threshold but above the lowered one
+                    # that failed tests leave: implicit steps may take it, tried every chunk while
+                    # they do, else after a wait doubled at each failure
+                    lmp.commands_list(["unfix snap_nve", "run 0 post no"])
+                    moving = self._velocities()
+                    glided = self._glide_moving(qq, moving, eps, (limit - done) * self.s.dt)
+                    lmp.commands_list(["fix snap_nve free nve"])
+                    first = True
+                    if glided is False:
+                        return None
+                    if glided is not None:
+                        qq = glided[0]
+                        self._velocities(glided[1])
+                        wait, backoff = 0, 1
+                    else:
                         self._velocities(moving)
-                        settled *= 0.01  # not yet: try again once the motion has died down further
+                        wait, backoff = backoff, min(2 * backoff, 64)
                     ff._place(qq)
                 self._budget(eps)
             raise SimulationError(f"the snap at eps = {eps:.6g} did not settle in {SNAP_PERIODS} periods of the "
@@ -1157,6 +1205,100 @@ class ContinuationRun:
         self.leapt_steps += int(round(tau / self.s.dt))
         return qn, vn
 
+    def glide(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
+        """A snap's slow stretch from q moving at v, by implicit (backward) Euler steps of its damped
+        dynamics M q'' = f(q) - gamma M q' at fixed strain: (q, v, time, decided) at the glide's end
+        (decided: a state it reached decided the outcome, observed as every state of a snap is), or
+        None where not even the first step is slow.
+
+        A snap that creeps (growing from next to a barely unstable equilibrium, or passing the ghost of
+        a fold) moves for up to millions of MD steps far slower than any of the beams' own modes: the
+        timestep of the dynamics is set by the stiffest of them, the creep by the softest.  Implicit
+        steps are stable at any length, and damp the stiff modes instead of resolving them; each
+        solves q1 = q + h v1, v1 = (v + h M^-1 f(q1)) / (1 + gamma h) by Newton's method with
+        (M + c K), c = h^2 / (1 + gamma h) (a banded factorisation; the Hessian K kept while the
+        iterations converge, else taken afresh), to the Newton tolerance in force.  Each step of h is
+        taken once whole and once as two halves: their difference (the local error, free of the stiff
+        modes, which both damp) must stay below GLIDE_RTOL (scaled with check_strain) of the step's displacement, the two halves'
+        result is kept, and h adapts.  The glide ends once the steps this asks for are shorter than
+        GLIDE_MIN of a period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion
+        is no longer slow: the dynamics goes on
+        from there, with the glide's velocities), at tau_max, after GLIDE_STEPS steps, or where a step
+        cannot be solved.  Its error along the creep is a shift in time, which at fixed strain changes
+        nothing; across it, the stable modes decay."""
+        if not self.gliding:
+            return None
+        self.ff.set_strain(eps)
+        shortest = max(GLIDE_MIN * 2.0 * math.pi / self.num.omega1_thin, GLIDE_MIN_STEPS * self.s.dt)
+        h = 2.0 * shortest  # (twice the shortest: a motion too fast fails at once, a slow one doubles
+        tau, steps = 0.0, 0  # the step at every step it takes)
+        self._glide_K = None
+        try:
+            while tau < tau_max and steps < GLIDE_STEPS:
+                h = min(h, tau_max - tau)
+                if h < shortest:
+                    break
+                whole = self._implicit(q, v, h)
+                first = self._implicit(q, v, 0.5 * h) if whole is not None else None
+                second = self._implicit(first, (first - q) / (0.5 * h), 0.5 * h) if first is not None else None
+                if second is None:
+                    h *= 0.5
+                    continue
+                disp = np.max(np.abs(second - q))
+                err = np.max(np.abs(second - whole))
+                if not err <= self.s.glide_rtol * disp:
+                    h *= max(0.2, 0.9 * self.s.glide_rtol * disp / err) if err > 0 else 0.5
+                    continue
+                v = (second - first) / (0.5 * h)
+                q = second
+                tau += h
+                steps += 1
+                h *= min(2.0, 0.9 * self.s.glide_rtol * disp / err) if err > 0 else 2.0
+                if self.observe(eps, q, self.touching(q)) in STATE_CODES:
+                    return q, v, tau, True
+        except OutsideBox:
+            pass
+        self._glide_K = None
+        if steps == 0:
+            return None
+        return q, v, tau, False
+
+    def _implicit(self, q: np.ndarray, v: np.ndarray, h: float) -> Optional[np.ndarray]:
+        """One implicit Euler step of the damped dynamics from (q, v): the state q1 (see
+        :meth:`glide`), Newton's method from q + h v / (1 + gamma h) with the glide's Hessian, once
+        more with a fresh one where that does not converge; None where neither does."""
+        g = self.s.gamma
+        c = h * h / (1.0 + g * h)
+        pred = q + h * v / (1.0 + g * h)
+        for fresh in (False, True):
+            if self._glide_K is None or fresh:
+                self._glide_K = self.solver.stiffness(pred)
+            A = Stiffness(np.diag(self.mass) + c * self._glide_K.H)
+            if not A.stable:
+                continue
+            x, last = pred, math.inf
+            for _ in range(NEWTON_ITERATIONS):
+                r = self.ff.forces(x) - self.mass * (x - pred) / c
+                res = np.max(np.abs(r) / self.s.ftol)
+                if res < 1.0:
+                    return x
+                if not res < last / CHORD_RATE:
+                    break
+                last = res
+                x = x + c * A.solve(r)
+                self.solver.newton += 1
+        return None
+
+    def _glide_moving(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
+        """:meth:`glide` from the snap's state q moving at v: (q, v) at its end, None where it took
+        no step, False where it decided the outcome (the last row says which)."""
+        glided = self.glide(q, v, eps, tau_max)
+        if glided is None:
+            return None
+        qn, vn, tau, decided = glided
+        self.glided_steps += int(round(tau / self.s.dt))
+        return False if decided else (qn, vn)
+
     def _velocities(self, v: Optional[np.ndarray] = None) -> np.ndarray:
         """The free beads' velocities, which are then set to v (zero if None)."""
         vel = self.ff.array("v")
@@ -1216,7 +1358,7 @@ class ContinuationRun:
         out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, copies_calls=self.ff.batch_calls,
                    hessians=self.solver.hessians,
                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
-                   snap_leapt_steps=self.leapt_steps,
+                   snap_leapt_steps=self.leapt_steps, snap_glided_steps=self.glided_steps,
                    floored=self.solver.floored + (0 if path is None else path.solver.floored),
                    events=[asdict(e) for e in self.events],
                    approach_wall_s=round(0.0 if path is None else path.wall, 4))
