@@ -61,61 +61,67 @@ def stage_sweep(out: Path, workers: int, tol: float, nconv_N, search_workers: in
     return run_sweep(unique, out / "results.sqlite", workers=workers, search_workers=search_workers)
 
 
-def _write_seeded(out: Path, tol: float, seeds) -> list:
-    """Write finished N = 62 searches of the sweep's pairs into the database as the default
-    task's rows: ``seeds`` gives (t, T, fields) with the row's own fields (message, dstar, lo,
-    hi, err, ...); the (t, T) of the rows added are returned."""
+def _write_seeded(out: Path, tol: float, nconv_N, seeds) -> list:
+    """Write finished searches of the sweep's tasks into the database as those tasks' rows:
+    ``seeds`` gives (t, T, N, fields) with the row's own fields (message, dstar, lo, hi, err,
+    ...); only (t, T, N) that the sweep holds (the paper pairs at N = 2, 4 and 62, the
+    N-convergence pairs at ``nconv_N``) are taken; the (t, T, N) of the rows added are returned."""
     from dataclasses import asdict
 
     import beadchain as bc
     from beadchain.study.sweep import connect, task_key, write_row
 
-    wanted = set(_pairs("paper_n62.csv"))
-    p0 = bc.Protocol()
+    wanted = ({(t, T, N) for t, T in _pairs("paper_n2_n4.csv") for N in (2, 4)}
+              | {(t, T, 62) for t, T in _pairs("paper_n62.csv")}
+              | {(t, T, N) for t, T in _pairs("nconv.csv") for N in nconv_N})
+    p0 = bc.Protocol(protocol="quasistatic")  # the sweep's tasks' (stage_sweep)
     conn = connect(out / "results.sqlite")
     added = []
     try:
-        for t, T, fields in seeds:
-            if (t, T) not in wanted:
+        for t, T, N, fields in seeds:
+            if (t, T, N) not in wanted:
                 continue
-            row = dict(task_key=task_key(t, T, 62, 1e4, tol, p0), t=t, T=T, N=62, Ec=1e4, tol=tol,
+            row = dict(task_key=task_key(t, T, N, 1e4, tol, p0), t=t, T=T, N=N, Ec=1e4, tol=tol,
                        protocol=json.dumps(asdict(p0), sort_keys=True), status="ok",
                        outcome_lo="thick", outcome_hi="thin", **fields)
             if write_row(conn, row):
-                added.append((t, T))
+                added.append((t, T, N))
     finally:
         conn.close()
     return added
 
 
-def seed_from_regimes(out: Path, tol: float):
-    """Put the regime table's default D* (data/results/regimes.csv: the same verified defaults,
-    made by scripts/regimes.py) into the database for the sweep's N = 62 pairs it holds, so the
-    sweep does not search them again.  The rows say so in their message."""
-    from dataclasses import asdict
-
+def seed_from_searches(out: Path, tol: float, nconv_N, files) -> list:
+    """Put the D* of finished default searches (a bench_dstar.jsonl of scripts/bench_dstar.py, or
+    a `beadchain dstar --json` file) into the database for the sweep's tasks they hold, so the
+    sweep does not search them again.  Converged quasi-static records only; that they were
+    searched at the default settings and this tol is the caller's word.  The rows say where they
+    came from in their message."""
     import beadchain as bc
+    from beadchain.search.dstar import is_clean
 
     def seeds():
-        p0 = bc.Protocol()
-        with open(HERE / "data" / "results" / "regimes.csv", newline="") as fh:
-            for r in csv.DictReader(fh):
-                if int(r["N"]) != 62 or r["status"] != "converged":
+        for f in files:
+            path = Path(f)
+            text = path.read_text()
+            recs = [json.loads(text)] if path.suffix == ".json" else [json.loads(x) for x in text.splitlines() if x.strip()]
+            for rec in recs:
+                t, T, N = float(rec["t"]), float(rec["T"]), int(rec["N"])
+                if (rec.get("status") != "converged" or rec.get("mode", "early") != "early"
+                        or rec.get("protocol", {}).get("protocol") != "quasistatic"):
                     continue
-                if r.get("final_protocol"):  # the search's own final settings (rows made since that column)
-                    final = json.loads(r["final_protocol"])
-                else:  # older rows keep only the final push and rate: the rest as a refined search has it
-                    final = dict(asdict(p0), decide_early=True, push=float(r["final_push"]),
-                                 rate_factor=float(r["final_rate_factor"]))
-                    if final["rate_factor"] != p0.rate_factor:  # refined: the approach is kept at the default rate
-                        final["approach_rate_factor"] = p0.rate_factor
-                yield float(r["t"]), float(r["T"]), dict(
-                    message="seeded from data/results/regimes.csv (scripts/regimes.py, the same verified defaults)",
-                    dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]), err=float(r["err"]),
-                    clean=int(r["clean"]), runs=int(r["runs"]), wall_s=float(r["wall_s"]),
-                    final_protocol=json.dumps(final, sort_keys=True))
+                lo_run, hi_run = _end_runs(rec)
+                eb = bc.theory.buckling_strain(T, N)
+                ec = [lo_run.get("eps_contact"), hi_run.get("eps_contact")]
+                yield t, T, N, dict(
+                    message=f"seeded from {path.name} (a verified default search)",
+                    dstar=float(rec["dstar"]), lo=float(rec["lo"]), hi=float(rec["hi"]), err=float(rec["err"]),
+                    eps_contact_lo=ec[0], eps_contact_hi=ec[1],
+                    eps_snap_lo=lo_run.get("eps_snap"), eps_snap_hi=hi_run.get("eps_snap"), eps_b_thick=eb,
+                    clean=int(is_clean(ec, eb)), runs=len(rec.get("runs", [])), wall_s=float(rec["wall_s"]),
+                    final_protocol=json.dumps(rec["protocol"], sort_keys=True))
 
-    return _write_seeded(out, tol, seeds())
+    return _write_seeded(out, tol, nconv_N, seeds())
 
 
 def _end_runs(rec: dict) -> tuple:
@@ -127,38 +133,6 @@ def _end_runs(rec: dict) -> tuple:
             and r.get("imperfection") == p["imperfection"] and r.get("rate") == p.get("rate")]
     pick = lambda D: next((r for r in same if r["D"] == D), {})  # noqa: E731
     return pick(rec["lo"]), pick(rec["hi"])
-
-
-def seed_from_searches(out: Path, tol: float, files) -> list:
-    """Put the D* of finished default searches (a bench_dstar.jsonl of scripts/bench_dstar.py, or
-    a `beadchain dstar --json` file) into the database for the sweep's N = 62 pairs they hold,
-    so the sweep does not search them again.  Converged records only; that they were searched
-    at the default settings and this tol is the caller's word.  The rows say where they came
-    from in their message."""
-    import beadchain as bc
-    from beadchain.search.dstar import is_clean
-
-    def seeds():
-        for f in files:
-            path = Path(f)
-            text = path.read_text()
-            recs = [json.loads(text)] if path.suffix == ".json" else [json.loads(x) for x in text.splitlines() if x.strip()]
-            for rec in recs:
-                t, T, N = float(rec["t"]), float(rec["T"]), int(rec["N"])
-                if N != 62 or rec.get("status") != "converged" or rec.get("mode", "early") != "early":
-                    continue
-                lo_run, hi_run = _end_runs(rec)
-                eb = bc.theory.buckling_strain(T, N)
-                ec = [lo_run.get("eps_contact"), hi_run.get("eps_contact")]
-                yield t, T, dict(
-                    message=f"seeded from {path.parent.name}/{path.name} (the same verified defaults, searched with 2 workers)",
-                    dstar=float(rec["dstar"]), lo=float(rec["lo"]), hi=float(rec["hi"]), err=float(rec["err"]),
-                    eps_contact_lo=ec[0], eps_contact_hi=ec[1],
-                    eps_snap_lo=lo_run.get("eps_snap"), eps_snap_hi=hi_run.get("eps_snap"), eps_b_thick=eb,
-                    clean=int(is_clean(ec, eb)), runs=len(rec.get("runs", [])), wall_s=float(rec["wall_s"]),
-                    final_protocol=json.dumps(rec["protocol"], sort_keys=True))
-
-    return _write_seeded(out, tol, seeds())
 
 
 def _rows(out: Path, Ns, pairs=None):
@@ -399,11 +373,10 @@ def _main():
                     help="Run the unfinished sweep tasks one after another, each search with this many workers "
                          "(for a few long tasks, fewer than the cores). [default: 1, tasks in parallel on dask]")
     ap.add_argument("--report-only", action="store_true", help="Compute nothing; report what --out holds.")
-    ap.add_argument("--seed-regimes", action="store_true",
-                    help="Take the N = 62 D* that data/results/regimes.csv holds for sweep pairs instead of searching them again.")
     ap.add_argument("--seed-search", action="append", default=[], metavar="FILE",
-                    help="Take the N = 62 D* of finished default searches (a bench_dstar.jsonl, or a `beadchain dstar "
-                         "--json` file) for sweep pairs instead of searching them again (repeat).")
+                    help="Take the D* of finished default (quasi-static) searches (a bench_dstar.jsonl, or a "
+                         "`beadchain dstar --json` file) for the sweep's tasks instead of searching them again "
+                         "(repeat): a long N-convergence search run with more workers, say.")
     ap.add_argument("--stage", action="append", choices=["sweep", "shapes"], default=None,
                     help="Compute only these stages (repeat); the reports are always written. [default: both]")
     args = ap.parse_args()
@@ -411,10 +384,8 @@ def _main():
     out.mkdir(parents=True, exist_ok=True)
     nconv_N = tuple(args.nconv_N or NCONV_N)
     walls = {}
-    if args.seed_regimes:
-        print("seeded from regimes.csv:", seed_from_regimes(out, args.tol))
     if args.seed_search:
-        print("seeded from searches:", seed_from_searches(out, args.tol, args.seed_search))
+        print("seeded from searches:", seed_from_searches(out, args.tol, nconv_N, args.seed_search))
     t0 = time.perf_counter()
     stages = set() if args.report_only else set(args.stage or ["sweep", "shapes"])
     if "sweep" in stages:

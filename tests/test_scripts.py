@@ -60,3 +60,39 @@ def test_continuation_benchmarks_on_their_smallest_cases(tmp_path):
     out = run([here / "profile_run.py", "--t", "0.026", "--T", "0.072", "--N", "2", "--D", "0.1186", "--repeat", "1",
                "--out", tmp_path / "p.md"], tmp_path)
     assert "outcome thin" in out and "force calls" in out
+
+
+def test_reproduce_paper_takes_seeded_quasistatic_searches_for_its_tasks(tmp_path):
+    """--seed-search puts finished quasi-static searches into the sweep's database under the
+    sweep's own task keys (any N of its tasks), so the sweep and its reports use them; a dynamic
+    search's record, or one of a pair the sweep does not hold, is not taken."""
+    import json
+
+    def record(N, dstar, protocol="quasistatic", t=0.02, T=0.06):
+        end = dict(eps_contact=0.011, eps_snap=0.016)
+        return dict(t=t, T=T, N=N, dstar=dstar, lo=dstar - 4e-5, hi=dstar + 4e-5, err=6e-5, status="converged",
+                    protocol=dict(protocol=protocol), lo_run=end, hi_run=end, runs=[{}] * 20, wall_s=100.0)
+
+    recs = [record(128, 0.1223), record(256, 0.1224), record(512, 0.1225, protocol="dynamic"),
+            record(256, 0.2, t=0.021)]
+    files = []
+    for i, rec in enumerate(recs):
+        files += ["--seed-search", tmp_path / f"s{i}.json"]
+        (tmp_path / f"s{i}.json").write_text(json.dumps(rec))
+    out = subprocess.run([sys.executable, ROOT / "scripts" / "reproduce_paper.py", "--report-only", "--out",
+                          tmp_path / "o", *files, "--nconv-N", "128", "--nconv-N", "256", "--nconv-N", "512"],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert "seeded from searches: [(0.02, 0.06, 128), (0.02, 0.06, 256)]" in out.stdout
+    # under the keys of the sweep's own tasks (the quasi-static default), so the sweep takes them
+    import beadchain as bc
+    from beadchain.study.sweep import connect, finished_keys, make_tasks, read_rows
+
+    tasks = make_tasks([(0.02, 0.06)], [128, 256], 1e-4, bc.Protocol(protocol="quasistatic"), 1e4, None,
+                       first_rate_by_regime=True)
+    conn = connect(tmp_path / "o" / "results.sqlite")
+    try:
+        assert finished_keys(conn) == {task["key"] for task in tasks}
+    finally:
+        conn.close()
+    rows = sorted((r["N"], r["dstar"]) for r in read_rows(tmp_path / "o" / "results.sqlite"))
+    assert rows == [(128, 0.1223), (256, 0.1224)]
