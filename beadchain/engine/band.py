@@ -44,19 +44,20 @@ def interleaved(n: int) -> np.ndarray:
 
 class Band:
     """A symmetric matrix H in LAPACK's upper band storage, in the interleaved order ``perm``
-    (Hp = H[perm][:, perm] has every non-zero entry within ``width`` places of its diagonal)."""
+    (Hp = H[perm][:, perm] has every non-zero entry within ``width`` places of its diagonal),
+    from its diagonal and superdiagonals (``diagonals[k]``: Hp[i, i + k])."""
 
-    def __init__(self, H: np.ndarray, perm: np.ndarray, width: int):
-        self.n = H.shape[0]
+    def __init__(self, diagonals: list, perm: np.ndarray):
+        self.n = len(perm)
         self.perm = perm
-        self.width = width
-        n, u = self.n, width
-        ab = np.zeros((u + 1, n))
-        for k in range(u + 1):  # row u - k holds the k-th superdiagonal, right-aligned
-            ab[u - k, k:] = H[perm[:n - k], perm[k:]]
+        self.width = u = len(diagonals) - 1
+        ab = np.zeros((u + 1, self.n))
+        for k, d in enumerate(diagonals):  # row u - k holds the k-th superdiagonal, right-aligned
+            ab[u - k, k:] = d
         self.upper = ab
         self._cho = None
         self._tried = False
+        self._full = None
 
     def cholesky(self) -> Optional[np.ndarray]:
         """The banded Cholesky factor, or None where H is not positive definite."""
@@ -82,13 +83,15 @@ class Band:
         return x
 
     def full(self) -> np.ndarray:
-        """The general band storage (sub- and superdiagonals) of solve_banded."""
-        u, n = self.width, self.n
-        ab = np.zeros((2 * u + 1, n))
-        ab[:u + 1] = self.upper
-        for k in range(1, u + 1):  # row u + k holds the k-th subdiagonal, left-aligned
-            ab[u + k, :n - k] = self.upper[u - k, k:]
-        return ab
+        """The general band storage (sub- and superdiagonals) of solve_banded, made once (read only)."""
+        if self._full is None:
+            u, n = self.width, self.n
+            ab = np.zeros((2 * u + 1, n))
+            ab[:u + 1] = self.upper
+            for k in range(1, u + 1):  # row u + k holds the k-th subdiagonal, left-aligned
+                ab[u + k, :n - k] = self.upper[u - k, k:]
+            self._full = ab
+        return self._full
 
     def lowest(self) -> float:
         """The smallest eigenvalue."""
@@ -148,13 +151,13 @@ def of(H: np.ndarray, pair: bool = True) -> Optional[Band]:
         return None
     perm = interleaved(n) if pair else np.arange(n)
     total = np.count_nonzero(H)
-    inside = np.count_nonzero(H[perm, perm]) + 2 * sum(
-        np.count_nonzero(H[perm[:n - k], perm[k:]]) for k in range(1, START + 1))
-    u = START
+    diagonals = [H[perm[:n - k], perm[k:]] for k in range(START + 1)]
+    inside = np.count_nonzero(diagonals[0]) + 2 * sum(np.count_nonzero(d) for d in diagonals[1:])
     top = int(MAX_FRACTION * n)
     while inside < total:
-        u += 1
+        u = len(diagonals)
         if u > top:
             return None
-        inside += 2 * np.count_nonzero(H[perm[:n - u], perm[u:]])
-    return Band(H, perm, u)
+        diagonals.append(H[perm[:n - u], perm[u:]])
+        inside += 2 * np.count_nonzero(diagonals[-1])
+    return Band(diagonals, perm)

@@ -49,12 +49,12 @@ import scipy.linalg
 from ..errors import BudgetExceededError, ParameterError, SimulationError
 from ..model import theory
 from ..model.outcome import code as outcome_code, threshold as outcome_threshold
-from ..model.scene import QS_CHECK_STRAIN, Scene
+from ..model.scene import Scene
 from . import band
 from .forcefield import LammpsForceField, OutsideBox, forget_copies
 from .inputs import write_frame
 from .linear import LinearMotion
-from .numerics import Numerics, qs_strain_scale
+from .numerics import Numerics, qs_check_strain
 from .result import STATE_CODES
 
 # the largest strain step, in units of check_strain, after contact and before it
@@ -126,7 +126,7 @@ class Settings:
                                              np.full(n, theory.push_per_node(scene.T, scene.N, scene.T))])
         # the glide's tolerance follows the event tolerance: the strain-step check (check_strain / 4)
         # checks the glide's steps too
-        default = QS_CHECK_STRAIN * qs_strain_scale(scene.t, scene.T, scene.N)
+        default = qs_check_strain(scene.t, scene.T, scene.N)
         return cls(eps_tol=num.check_strain, ftol=ftol,
                    h=p.fd_step * scene.t, kick=p.kick * scene.t, gamma=num.gamma, dt=num.dt, eps_max=num.eps_max,
                    glide_rtol=GLIDE_RTOL * min(1.0, num.check_strain / default))
@@ -417,7 +417,7 @@ def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES, K: Opt
     n = H.shape[0]
     if n > 2 * k:
         banded = K is not None and K.band is not None
-        w, V = K.eigenpairs(k) if banded else scipy.linalg.eigh(H, subset_by_index=[0, k - 1], check_finite=False)
+        w, V = K.eigenpairs(k) if K is not None else scipy.linalg.eigh(H, subset_by_index=[0, k - 1], check_finite=False)
         if w[-1] > 0 and np.min(np.abs(w)) > 1e-12 * np.max(np.abs(np.diag(H))):
             neg = w < 0
             Vn = V[:, neg]
@@ -1108,35 +1108,31 @@ class ContinuationRun:
                         if glided is False:
                             return None
                         if glided is not None:  # a slow stretch crossed by implicit steps
-                            qq = glided[0]
-                            self._velocities(glided[1])
+                            qq = glided
                             settled = SETTLED * scale
                             wait, backoff = 0, 1
                         else:
-                            self._velocities(moving)
                             settled *= 0.01  # not yet: try again once the motion has died down further
                     ff._place(qq)
-                elif self.gliding and ke < SETTLED * scale and wait > 0:
-                    wait -= 1
                 elif self.gliding and ke < SETTLED * scale:
                     # a creep below the settling test's full threshold but above the lowered one
                     # that failed tests leave: implicit steps may take it, tried every chunk while
                     # they do, else after a wait doubled at each failure
-                    lmp.commands_list(["unfix snap_nve", "run 0 post no"])
-                    moving = self._velocities()
-                    glided = self._glide_moving(qq, moving, eps, (limit - done) * self.s.dt)
-                    lmp.commands_list(["fix snap_nve free nve"])
-                    first = True
-                    if glided is False:
-                        return None
-                    if glided is not None:
-                        qq = glided[0]
-                        self._velocities(glided[1])
-                        wait, backoff = 0, 1
+                    if wait > 0:
+                        wait -= 1
                     else:
-                        self._velocities(moving)
-                        wait, backoff = backoff, min(2 * backoff, 64)
-                    ff._place(qq)
+                        lmp.commands_list(["unfix snap_nve", "run 0 post no"])
+                        glided = self._glide_moving(qq, self._velocities(), eps, (limit - done) * self.s.dt)
+                        lmp.commands_list(["fix snap_nve free nve"])
+                        first = True
+                        if glided is False:
+                            return None
+                        if glided is not None:
+                            qq = glided
+                            wait, backoff = 0, 1
+                        else:
+                            wait, backoff = backoff, min(2 * backoff, 64)
+                        ff._place(qq)
                 self._budget(eps)
             raise SimulationError(f"the snap at eps = {eps:.6g} did not settle in {SNAP_PERIODS} periods of the "
                                   "thin beam's slowest mode (raise --damping-ratio)")
@@ -1219,12 +1215,11 @@ class ContinuationRun:
         (M + c K), c = h^2 / (1 + gamma h) (a banded factorisation; the Hessian K kept while the
         iterations converge, else taken afresh), to the Newton tolerance in force.  Each step of h is
         taken once whole and once as two halves: their difference (the local error, free of the stiff
-        modes, which both damp) must stay below GLIDE_RTOL (scaled with check_strain) of the step's displacement, the two halves'
-        result is kept, and h adapts.  The glide ends once the steps this asks for are shorter than
-        GLIDE_MIN of a period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion
-        is no longer slow: the dynamics goes on
-        from there, with the glide's velocities), at tau_max, after GLIDE_STEPS steps, or where a step
-        cannot be solved.  Its error along the creep is a shift in time, which at fixed strain changes
+        modes, which both damp) must stay below GLIDE_RTOL (scaled with check_strain) of the step's
+        displacement, the two halves' result is kept, and h adapts.  The glide ends once the steps
+        this asks for are shorter than GLIDE_MIN of a period of the thin beam's slowest mode or
+        GLIDE_MIN_STEPS MD steps (the motion is no longer slow: the dynamics goes on from there, with
+        the glide's velocities), at tau_max, after GLIDE_STEPS steps, or where a step cannot be solved.  Its error along the creep is a shift in time, which at fixed strain changes
         nothing; across it, the stable modes decay."""
         if not self.gliding:
             return None
@@ -1232,7 +1227,7 @@ class ContinuationRun:
         shortest = max(GLIDE_MIN * 2.0 * math.pi / self.num.omega1_thin, GLIDE_MIN_STEPS * self.s.dt)
         h = 2.0 * shortest  # (twice the shortest: a motion too fast fails at once, a slow one doubles
         tau, steps = 0.0, 0  # the step at every step it takes)
-        self._glide_K = None
+        self._glide_K = self._glide_A = None  # the Hessian and (c, K, M + c K) the steps keep
         try:
             while tau < tau_max and steps < GLIDE_STEPS:
                 h = min(h, tau_max - tau)
@@ -1258,7 +1253,7 @@ class ContinuationRun:
                     return q, v, tau, True
         except OutsideBox:
             pass
-        self._glide_K = None
+        self._glide_K = self._glide_A = None
         if steps == 0:
             return None
         return q, v, tau, False
@@ -1273,7 +1268,10 @@ class ContinuationRun:
         for fresh in (False, True):
             if self._glide_K is None or fresh:
                 self._glide_K = self.solver.stiffness(pred)
-            A = Stiffness(np.diag(self.mass) + c * self._glide_K.H)
+            # (M + c K) factorised once per c and K: the two half steps share it
+            if self._glide_A is None or self._glide_A[0] != c or self._glide_A[1] is not self._glide_K:
+                self._glide_A = (c, self._glide_K, Stiffness(np.diag(self.mass) + c * self._glide_K.H))
+            A = self._glide_A[2]
             if not A.stable:
                 continue
             x, last = pred, math.inf
@@ -1290,14 +1288,17 @@ class ContinuationRun:
         return None
 
     def _glide_moving(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
-        """:meth:`glide` from the snap's state q moving at v: (q, v) at its end, None where it took
-        no step, False where it decided the outcome (the last row says which)."""
+        """:meth:`glide` from the snap's state q moving at v (LAMMPS's velocities held aside): the
+        state at its end, LAMMPS's velocities set to the glide's; None where it took no step (the
+        velocities v restored); False where it decided the outcome (the last row says which)."""
         glided = self.glide(q, v, eps, tau_max)
         if glided is None:
+            self._velocities(v)
             return None
         qn, vn, tau, decided = glided
         self.glided_steps += int(round(tau / self.s.dt))
-        return False if decided else (qn, vn)
+        self._velocities(vn)
+        return False if decided else qn
 
     def _velocities(self, v: Optional[np.ndarray] = None) -> np.ndarray:
         """The free beads' velocities, which are then set to v (zero if None)."""

@@ -83,6 +83,11 @@ def qs_strain_scale(t: float, T: float, N: int) -> float:
     return theory.xi(N) * (t + T) ** 2
 
 
+def qs_check_strain(t: float, T: float, N: int) -> float:
+    """The quasi-static protocol's default check_strain: QS_CHECK_STRAIN x xi_N (t + T)^2."""
+    return QS_CHECK_STRAIN * qs_strain_scale(t, T, N)
+
+
 def rate_unit(t: float, N: int) -> float:
     """The strain rate of rate_factor 1: the thin beam's buckling strain per radian of its
     slowest bending oscillation, eps_b(t) * omega_1(t)."""
@@ -171,7 +176,7 @@ def resolve(scene: Scene) -> Numerics:
             raise ParameterError("check_strain", check_strain, f"dynamic: must be at most eps_b(t) / 10 = {eb_thin / 10:.3g} "
                                  "(the strain between the run's checks of its outcome)")
     else:
-        check_strain = QS_CHECK_STRAIN * qs_scale if p.protocol == "quasistatic" else eb_thin / 200.0
+        check_strain = qs_check_strain(t, T, N) if p.protocol == "quasistatic" else eb_thin / 200.0
     # checks at least MIN_CHECK_STEPS steps apart unless the user asked for a finer check_strain
     def checks(r, floor=MIN_CHECK_STEPS):
         every = max(1, int(round(check_strain / (r * dt))))

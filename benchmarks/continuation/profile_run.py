@@ -34,18 +34,23 @@ def one(scene, num):
                 parts[name] += time.perf_counter() - t0
         return wrapper
 
-    ff.forces = timed("force calls (LAMMPS run 1 on the scene, positions in and forces out)", ff.forces)
-    ff.hessian = timed("Hessians (coloured central differences, their states batched in copies of the pair)", ff.hessian)
-    C.Stiffness.__init__ = timed("factorisations (Cholesky or LU)", C.Stiffness.__init__)
-    C.Stiffness.solve = timed("solves", C.Stiffness.solve)
-    C.scipy.linalg.eigh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigh)
-    C.scipy.linalg.eigvalsh = timed("eigenvalues (events, saddle-free steps)", C.scipy.linalg.eigvalsh)
-    C.band.Band.eigenpairs = timed("eigenvalues (events, saddle-free steps)", C.band.Band.eigenpairs)
-    C.band.Band.lowest = timed("eigenvalues (events, saddle-free steps)", C.band.Band.lowest)
-    run.snap = timed("snaps (LAMMPS damped dynamics, their settling checks included)", run.snap)
-    t0 = time.perf_counter()
-    outcome, _ = run.run()
-    total = time.perf_counter() - t0
+    eigen = "eigenvalues (events, saddle-free steps)"
+    wrapped = [(ff, "forces", "force calls (LAMMPS run 1 on the scene, positions in and forces out)"),
+               (ff, "hessian", "Hessians (coloured central differences, their states batched in copies of the pair)"),
+               (C.Stiffness, "__init__", "factorisations (Cholesky or LU)"), (C.Stiffness, "solve", "solves"),
+               (C.scipy.linalg, "eigh", eigen), (C.scipy.linalg, "eigvalsh", eigen),
+               (C.band.Band, "eigenpairs", eigen), (C.band.Band, "lowest", eigen),
+               (run, "snap", "snaps (LAMMPS damped dynamics, their settling checks included)")]
+    originals = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in wrapped]
+    for obj, attr, name in wrapped:
+        setattr(obj, attr, timed(name, getattr(obj, attr)))
+    try:
+        t0 = time.perf_counter()
+        outcome, _ = run.run()
+        total = time.perf_counter() - t0
+    finally:
+        for obj, attr, fn in originals:  # (the modules and classes are shared with the next repeat)
+            setattr(obj, attr, fn)
     diag = run.diagnostics()
     run.close()
     return outcome, total, dict(parts), diag
@@ -60,7 +65,6 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default=str(HERE / "profile.md"))
     args = ap.parse_args()
-    import importlib
     import os
 
     import beadchain as bc
@@ -70,11 +74,6 @@ def main():
     num = resolve(scene)
     results = []
     for _ in range(args.repeat):
-        from beadchain.engine import continuation
-
-        importlib.reload(continuation.scipy.linalg)  # undo the timing wrappers of the last repeat
-        importlib.reload(continuation.band)
-        importlib.reload(continuation)
         results.append(one(scene, num))
     outcome, _, _, diag = results[-1]
     totals = [r[1] for r in results]
