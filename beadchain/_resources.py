@@ -45,8 +45,19 @@ def data_json(name: str, default=None):
 
 
 def cache_dir() -> Path:
-    """The run and approach cache: $BEADCHAIN_CACHE, else ~/.cache/beadchain."""
-    return Path(os.path.expanduser(os.environ.get("BEADCHAIN_CACHE") or os.path.join("~", ".cache", "beadchain")))
+    """The folder of the run and approach caches: $BEADCHAIN_CACHE, else ~/.cache/beadchain.
+
+    $BEADCHAIN_CACHE names a folder (runs.jsonl and the approach paths go in it): a path that is a
+    file, or that ends in .jsonl, is refused with the reason (it would otherwise be made a folder
+    of that name, holding a runs.jsonl of its own)."""
+    raw = os.environ.get("BEADCHAIN_CACHE")
+    path = Path(os.path.expanduser(raw or os.path.join("~", ".cache", "beadchain")))
+    if raw and (path.suffix.lower() == ".jsonl" or (os.path.lexists(path) and not path.is_dir())):
+        from .errors import ParameterError
+
+        raise ParameterError("BEADCHAIN_CACHE", raw, "names the cache folder (runs.jsonl and the approach paths go "
+                             "in it), not a file: give a folder, or pass a run-cache file as --cache")
+    return path
 
 
 # the modules that decide what a run gives: the model's constants, the numerics, the input

@@ -665,6 +665,16 @@ def test_d18_messages_and_flags_name_their_cause(tmp_path, monkeypatch):
     from beadchain._resources import cache_dir
 
     assert "~" not in str(cache_dir())
+    # $BEADCHAIN_CACHE names a folder: a file, or a name ending in .jsonl, is refused before any run
+    # (it was made a folder of that name, holding a runs.jsonl of its own)
+    runs_file = tmp_path / "runs.jsonl"
+    for bad in (str(runs_file), str(bom)):
+        monkeypatch.setenv("BEADCHAIN_CACHE", bad)
+        with pytest.raises(bc.ParameterError, match="BEADCHAIN_CACHE"):
+            cache_dir()
+        assert_one_line_error(cli("dstar", *S2), "BEADCHAIN_CACHE")
+    assert not runs_file.exists()
+    monkeypatch.setenv("BEADCHAIN_CACHE", "~/beadchain-test-cache")
     from beadchain.engine.approach import no_disk
 
     monkeypatch.setenv("BEADCHAIN_NO_DISK_CACHE", "0")

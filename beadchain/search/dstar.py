@@ -301,6 +301,11 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
         raise ParameterError("guess", guess, f"must be in ((t+T)/2 = {0.5 * (t + T):.6g}, 1) (a distance D)")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError("workers", workers, "must be an integer >= 1")
+    from ..engine.approach import no_disk
+    from .._resources import cache_dir
+
+    if not no_disk():
+        cache_dir()  # a bad $BEADCHAIN_CACHE is refused here, not in the workers that keep approach paths
     store = RunCache(cache)
     start = time.perf_counter()
     evaluate = Evaluator(pair, store, workers)
