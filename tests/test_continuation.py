@@ -461,6 +461,53 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol
 
 
+@pytest.mark.parametrize("N", [4, 62])
+def test_the_glides_implicit_steps_converge_at_their_order_to_the_damped_motion(N):
+    """The glide's steps (ContinuationRun._trbdf2, and backward Euler with glide_order 1) on LAMMPS's
+    forces, against LinearMotion's closed form of the same damped dynamics: from the straight
+    beams at half the thin beam's buckling strain (a stable equilibrium), displaced along the
+    thin beam's first and second bending modes and moving along the first, over half a period of
+    its slowest mode in steps of 1/20, 1/40 and 1/80 of a period.  TR-BDF2's error falls 4x per
+    halving of the step (second order: 3.85x and 3.93x measured, 3.4-4.6x accepted) and is below 1e-2 of the displacement
+    at 1/40; backward Euler's falls 2x (first order: 1.83x, 1.91x; 1.7-2.3x), the check that the test tells the orders apart."""
+    from beadchain.engine.linear import LinearMotion
+
+    t, T = 0.02, 0.03
+    scene = bc.Scene(t, T, N, 1.0, protocol=QS)  # far apart: no contact
+    num = resolve(scene)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), num)
+        ff = run.ff
+        try:
+            eps = 0.5 * theory.buckling_strain(t, N)
+            ff.set_strain(eps)
+            xs = ff.q_straight(eps)
+            motion = LinearMotion(ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+            assert motion.w[0] > 0  # stable
+            first, second = motion.s * motion.U[:, 0], motion.s * motion.U[:, 1]
+            d0 = 1e-5 * t * (first / np.max(np.abs(first)) + 0.3 * second / np.max(np.abs(second)))
+            v0 = 1e-5 * t * math.sqrt(motion.w[0]) * first / np.max(np.abs(first))
+            period = 2.0 * math.pi / math.sqrt(motion.w[0])
+            exact = xs + motion.at(d0, v0, 0.5 * period)[0]
+            size = np.max(np.abs(exact - xs))
+            for order, rate in ((2, 4.0), (1, 2.0)):
+                run.glide_order = order
+                step = run._trbdf2 if order == 2 else run._euler
+                errors = []
+                for n in (10, 20, 40):
+                    run._glide_K, run._glide_A = None, {}
+                    q, v = xs + d0, v0.copy()
+                    for _ in range(n):
+                        q, v = step(q, v, 0.5 * period / n)
+                    errors.append(np.max(np.abs(q - exact)) / size)
+                ratios = [a / b for a, b in zip(errors, errors[1:])]
+                assert all(0.85 * rate < r < 1.15 * rate for r in ratios), (order, errors, ratios)
+                if order == 2:
+                    assert errors[1] < 1e-2
+        finally:
+            run.close()
+
+
 @pytest.mark.parametrize("N,t,T,D,fewer", [
     (4, 0.02, 0.025, 0.053005, 0.2),
     pytest.param(16, 0.02, 0.06, 0.1182558, 0.2, marks=pytest.mark.slow),
@@ -471,9 +518,10 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
 def test_a_snap_glided_by_implicit_steps_ends_as_the_dynamics_alone_ends_it(N, t, T, D, fewer):
     """Snaps that creep for 0.7-1.4 million MD steps (from a barely unstable equilibrium at N = 4,
     8 and 16, past the ghost of a fold at N = 62), next to D* on both of its sides at N = 16: a run
-    whose slow stretches are crossed by implicit Euler steps (ContinuationRun.glide) ends as the run
-    by the dynamics alone: the same outcome, every continued loss of stability and the deciding
-    snap at the same strains (within twice check_strain), in a small fraction of the MD steps."""
+    whose slow stretches and ring-downs are crossed by implicit (TR-BDF2) steps
+    (ContinuationRun.glide) ends as the run by the dynamics alone: the same outcome, every continued
+    loss of stability and the deciding snap at the same strains (within twice check_strain), in a
+    small fraction of the MD steps."""
     scene = bc.Scene(t, T, N, D, protocol=QS)
     num = resolve(scene)
     out = {}

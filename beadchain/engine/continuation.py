@@ -88,15 +88,16 @@ MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units 
 LEAP = 1e4
 LEAP_NEAR = 10.0  # that equilibrium lies within this x kick of the snap's start
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
-# a snap's slow stretch (ContinuationRun.glide): implicit Euler steps, each with a local error below
+# a snap's slow stretch (ContinuationRun.glide): implicit (TR-BDF2) steps, each with a local error below
 # GLIDE_RTOL of its own displacement (x check_strain / its default: the step check's / 4 holds them
 # to a quarter of that), while they are at least GLIDE_MIN of a period of the thin beam's slowest
 # mode long (shorter, the motion is fast enough for the dynamics to take over)
 GLIDE_RTOL = 0.02
-GLIDE_MIN = 0.025
-# ... and at least this many MD steps long: an implicit step costs a few force calls and
-# factorisations, as much as 100-400 MD steps (N = 62 and 4)
-GLIDE_MIN_STEPS = 2000
+GLIDE_MIN = 0.00625
+# ... and at least this many MD steps long: a TR-BDF2 step checked by step doubling (three steps)
+# costs as much as 580 MD steps at N = 4 and 120 at N = 62 (straight beams, (0.02, 0.03); more where
+# the Hessian is renewed)
+GLIDE_MIN_STEPS = 500
 GLIDE_STEPS = 2000  # implicit steps per glide at most
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
@@ -778,6 +779,7 @@ class ContinuationRun:
         self.leaping = True  # False: the snaps' dynamics from their start, as a check of the leap
         self.gliding = True  # False: the snaps' slow stretches by their dynamics, as a check of the glide
         self.glided_steps = 0  # the snaps' time crossed by implicit steps (ContinuationRun.glide), in MD steps
+        self.glide_order = 2  # the implicit steps' order: 2 (TR-BDF2), or 1 (backward Euler, as a check)
         self.accepted = 0
         n1 = scene.N - 1  # a free coordinate's mass (a bead's, rho w tau l), thin beam first
         self.mass = np.concatenate([np.full(2 * n1, scene.t / scene.N), np.full(2 * n1, scene.T / scene.N)])
@@ -1037,7 +1039,10 @@ class ContinuationRun:
         done = 0
         settled = SETTLED * scale
         boost = 1.0
-        wait, backoff = 0, 1  # chunks until the next try of a glide, and the wait after a failed one
+        # chunks until the next try of a glide, and the wait after a failed one: the first try after
+        # 1/8 of a period of the thin beam's slowest mode (a snap that short is fast throughout), then
+        # after every chunk while the glides succeed, else after waits of 8, 16, 32 and 64 chunks
+        wait, backoff = 4, 8
         try:
             while done < limit:
                 lmp.command(f"run {chunk} pre {'yes' if first else 'no'} post no")
@@ -1114,10 +1119,10 @@ class ContinuationRun:
                         else:
                             settled *= 0.01  # not yet: try again once the motion has died down further
                     ff._place(qq)
-                elif self.gliding and ke < SETTLED * scale:
-                    # a creep below the settling test's full threshold but above the lowered one
-                    # that failed tests leave: implicit steps may take it, tried every chunk while
-                    # they do, else after a wait doubled at each failure
+                elif self.gliding:
+                    # moving, or creeping below the settling test's full threshold but above the
+                    # lowered one that failed tests leave: implicit steps may take it from here, tried
+                    # every chunk while they do, else after a wait doubled at each failure (up to 64)
                     if wait > 0:
                         wait -= 1
                     else:
@@ -1202,76 +1207,110 @@ class ContinuationRun:
         return qn, vn
 
     def glide(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
-        """A snap's slow stretch from q moving at v, by implicit (backward) Euler steps of its damped
-        dynamics M q'' = f(q) - gamma M q' at fixed strain: (q, v, time, decided) at the glide's end
+        """A snap's stretch from q moving at v that implicit steps of its damped dynamics
+        M q'' = f(q) - gamma M q' at fixed strain can take: (q, v, time, decided) at the glide's end
         (decided: a state it reached decided the outcome, observed as every state of a snap is), or
-        None where not even the first step is slow.
+        None where not even the first step is slow enough.
 
-        A snap that creeps (growing from next to a barely unstable equilibrium, or passing the ghost of
-        a fold) moves for up to millions of MD steps far slower than any of the beams' own modes: the
-        timestep of the dynamics is set by the stiffest of them, the creep by the softest.  Implicit
-        steps are stable at any length, and damp the stiff modes instead of resolving them; each
-        solves q1 = q + h v1, v1 = (v + h M^-1 f(q1)) / (1 + gamma h) by Newton's method with
-        (M + c K), c = h^2 / (1 + gamma h) (a banded factorisation; the Hessian K kept while the
-        iterations converge, else taken afresh), to the Newton tolerance in force.  Each step of h is
-        taken once whole and once as two halves: their difference (the local error, free of the stiff
-        modes, which both damp) must stay below GLIDE_RTOL (scaled with check_strain) of the step's
-        displacement, the two halves' result is kept, and h adapts.  The glide ends once the steps
-        this asks for are shorter than GLIDE_MIN of a period of the thin beam's slowest mode or
-        GLIDE_MIN_STEPS MD steps (the motion is no longer slow: the dynamics goes on from there, with
-        the glide's velocities), at tau_max, after GLIDE_STEPS steps, or where a step cannot be solved.  Its error along the creep is a shift in time, which at fixed strain changes
-        nothing; across it, the stable modes decay."""
+        The timestep of the dynamics is set by the stiffest of the beams' modes (stretching, bending of
+        the thick beam, or the contact), the snap's motion by the softest: a creep (growing from next
+        to a barely unstable equilibrium, or passing the ghost of a fold) or a ring-down takes up to
+        millions of MD steps.  Implicit steps are stable at any length, and damp the stiff modes
+        instead of resolving them.  They are TR-BDF2 steps (:meth:`_trbdf2`, second order; backward
+        Euler with ``glide_order`` 1), whose stages solve by Newton's method with (M + c K) (a banded
+        factorisation; the Hessian K kept while the iterations converge, else taken afresh), to the
+        Newton tolerance in force.  Each step of h is taken once whole and once as two halves: their
+        difference / (2^order - 1) (the local error, free of the stiff modes, which both damp) must
+        stay below GLIDE_RTOL (scaled with check_strain) of the step's displacement, the two halves'
+        result is kept, and h adapts.  The glide ends once the steps this asks for are shorter than
+        GLIDE_MIN of a period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion
+        is too fast: the dynamics goes on from there, with the glide's velocities), at tau_max, after
+        GLIDE_STEPS steps, or where a step cannot be solved.  Its error along a creep is a shift in
+        time, which at fixed strain changes nothing; across it, the stable modes decay."""
         if not self.gliding:
             return None
         self.ff.set_strain(eps)
         shortest = max(GLIDE_MIN * 2.0 * math.pi / self.num.omega1_thin, GLIDE_MIN_STEPS * self.s.dt)
         h = 2.0 * shortest  # (twice the shortest: a motion too fast fails at once, a slow one doubles
         tau, steps = 0.0, 0  # the step at every step it takes)
-        self._glide_K = self._glide_A = None  # the Hessian and (c, K, M + c K) the steps keep
+        order = self.glide_order
+        step = self._trbdf2 if order == 2 else self._euler
+        richardson = 2.0 ** order - 1.0  # the halves' error is their difference from the whole / this
+        grow = 1.0 if order == 1 else 1.0 / (order + 1.0)  # (backward Euler's steps as they always were)
+        self._glide_K, self._glide_A = None, {}  # the Hessian the steps keep, and M + c K by c
+        rtol = self.s.glide_rtol
         try:
             while tau < tau_max and steps < GLIDE_STEPS:
                 h = min(h, tau_max - tau)
                 if h < shortest:
                     break
-                whole = self._implicit(q, v, h)
-                first = self._implicit(q, v, 0.5 * h) if whole is not None else None
-                second = self._implicit(first, (first - q) / (0.5 * h), 0.5 * h) if first is not None else None
+                whole = step(q, v, h)
+                first = step(q, v, 0.5 * h) if whole is not None else None
+                second = step(*first, 0.5 * h) if first is not None else None
                 if second is None:
                     h *= 0.5
                     continue
-                disp = np.max(np.abs(second - q))
-                err = np.max(np.abs(second - whole))
-                if not err <= self.s.glide_rtol * disp:
-                    h *= max(0.2, 0.9 * self.s.glide_rtol * disp / err) if err > 0 else 0.5
+                disp = np.max(np.abs(second[0] - q))
+                err = np.max(np.abs(second[0] - whole[0])) / richardson
+                if not err <= rtol * disp:
+                    h *= max(0.2, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 0.5
                     continue
-                v = (second - first) / (0.5 * h)
-                q = second
+                q, v = second
                 tau += h
                 steps += 1
-                h *= min(2.0, 0.9 * self.s.glide_rtol * disp / err) if err > 0 else 2.0
+                h *= min(2.0, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 2.0
                 if self.observe(eps, q, self.touching(q)) in STATE_CODES:
                     return q, v, tau, True
         except OutsideBox:
             pass
-        self._glide_K = self._glide_A = None
+        self._glide_K, self._glide_A = None, {}
         if steps == 0:
             return None
         return q, v, tau, False
 
-    def _implicit(self, q: np.ndarray, v: np.ndarray, h: float) -> Optional[np.ndarray]:
-        """One implicit Euler step of the damped dynamics from (q, v): the state q1 (see
-        :meth:`glide`), Newton's method from q + h v / (1 + gamma h) with the glide's Hessian, once
-        more with a fresh one where that does not converge; None where neither does."""
+    def _euler(self, q: np.ndarray, v: np.ndarray, h: float):
+        """One backward Euler step of the damped dynamics from (q, v), the stage y = y0 + h F(y):
+        (q1, v1), or None."""
+        q1 = self._stage(q, v, h)
+        return None if q1 is None else (q1, (q1 - q) / h)
+
+    def _trbdf2(self, q: np.ndarray, v: np.ndarray, h: float):
+        """One TR-BDF2 step of the damped dynamics from (q, v), y' = F(y) with y = (q, v) and
+        F = (v, M^-1 f(q) - gamma v): a trapezoidal stage over a fraction a = 2 - sqrt(2) of h, then
+        BDF2 over the rest.  Second order and L-stable (the stiff modes are damped, not rung); both
+        stages solve y = b + d F(y) with the same d = a h / 2, so they share M + c K.  (q1, v1), or None."""
+        a = 2.0 - math.sqrt(2.0)
+        d = 0.5 * a * h
         g = self.s.gamma
-        c = h * h / (1.0 + g * h)
-        pred = q + h * v / (1.0 + g * h)
+        acc = self.ff.forces(q) / self.mass
+        bq, bv = q + d * v, v + d * (acc - g * v)
+        qg = self._stage(bq, bv, d)
+        if qg is None:
+            return None
+        vg = (qg - bq) / d
+        s, w = a * (2.0 - a), (1.0 - a) ** 2
+        bq, bv = (qg - w * q) / s, (vg - w * v) / s
+        q1 = self._stage(bq, bv, d)
+        if q1 is None:
+            return None
+        return q1, (q1 - bq) / d
+
+    def _stage(self, bq: np.ndarray, bv: np.ndarray, d: float) -> Optional[np.ndarray]:
+        """The implicit stage y = b + d F(y): q = bq + d v, v = bv + d (M^-1 f(q) - gamma v), that is
+        M (q - p) / c = f(q) with p = bq + d bv / (1 + gamma d) and c = d^2 / (1 + gamma d).  Newton's
+        method from p with (M + c K), the glide's Hessian K kept while the iterations converge, once
+        more with a fresh one where they do not: q, or None where neither converges."""
+        g = self.s.gamma
+        c = d * d / (1.0 + g * d)
+        pred = bq + d * bv / (1.0 + g * d)
         for fresh in (False, True):
             if self._glide_K is None or fresh:
                 self._glide_K = self.solver.stiffness(pred)
-            # (M + c K) factorised once per c and K: the two half steps share it
-            if self._glide_A is None or self._glide_A[0] != c or self._glide_A[1] is not self._glide_K:
-                self._glide_A = (c, self._glide_K, Stiffness(np.diag(self.mass) + c * self._glide_K.H))
-            A = self._glide_A[2]
+                self._glide_A = {}
+            # (M + c K) factorised once per c and K: the steps of one length share it
+            A = self._glide_A.get(c)
+            if A is None:
+                A = self._glide_A[c] = Stiffness(np.diag(self.mass) + c * self._glide_K.H)
             if not A.stable:
                 continue
             x, last = pred, math.inf
