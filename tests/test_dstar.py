@@ -64,10 +64,9 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
     every pair of the regime table whose T/t is a row of that N's table it is within its spread
     of the converged reference (also for the pairs at t + T = 0.15, which are not behind the
     table: lambda hardly moves with t + T at fixed T/t); between rows the spread widens with the
-    change of lambda across the interval (N = 62, T/t 1.5 to 2, a step of 3.4%), and a pair
-    with a reference there (N = 62 (0.0125, 0.0175), T/t = 1.4, between 1.33 and 1.43) is
-    within that spread too; outside the table it falls back to lambda_N with a 3% spread
-    (T/t = 40; the search brackets outward from it)."""
+    change of lambda across the interval (N = 62, T/t 1.5 to 2, a step of 3.4%) and the guess lies
+    between the rows'; outside the table it falls back to lambda_N with a 3% spread (T/t = 40; the
+    search brackets outward from it)."""
     import csv
     import json
     from pathlib import Path
@@ -77,7 +76,7 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
     root = Path(__file__).parents[1]
     table = json.loads((root / "beadchain" / "data" / "lambda_measured.json").read_text())["by_ratio"]
     rows = list(csv.DictReader((root / "data" / "results" / "regimes.csv").open()))
-    inside = between = 0
+    inside = 0
     outside = []
     for r in rows:
         if not r["ref_dstar"]:
@@ -93,12 +92,12 @@ def test_first_guess_by_ratio_holds_the_measured_dstar_within_its_spread():
         assert spread == SPREAD_MIN if row else SPREAD_MIN < spread <= 0.03, (N, t, T, spread)
         assert abs(g / float(r["ref_dstar"]) - 1.0) < spread, (N, t, T)
         inside += 1
-        between += 0 if row else 1
-    # the one reference beyond its N's table: N = 62 at T/t = 10 (the table ends at T/t = 8 and
-    # was built before that reference), where the search starts from lambda_N and brackets outward
-    assert inside >= 40 and between >= 1 and outside == [(62, 0.01, 0.1)]
+    # every reference's T/t is a row of its N's table now (made from regimes.csv, whose N = 62
+    # rows at T/t = 1.2, 1.4 and 10 it lacked before): between rows, a pair at T/t = 1.75
+    assert inside == len([r for r in rows if r["ref_dstar"]]) >= 41 and outside == []
     g, spread = first_guess(0.02, 0.035, 62)  # T/t = 1.75, between the rows 1.5 and 2
-    assert 0.01 < spread <= 0.03 and 1.4731 * 0.055 < g < 1.5239 * 0.055
+    lam = dict((round(ratio, 4), value) for ratio, value in table["62"])
+    assert 0.01 < spread <= 0.03 and lam[1.5] * 0.055 < g < lam[2.0] * 0.055
     assert first_guess(0.005, 0.2, 4)[1] == 0.03  # T/t = 40: beyond the table
 
 

@@ -185,7 +185,10 @@ class Stiffness:
 
 
 def signed(v: np.ndarray) -> np.ndarray:
-    return -v if v[np.argmax(np.abs(v))] < 0 else v
+    """v, or each column of v, signed so that its largest entry is positive."""
+    if v.ndim == 1:
+        return -v if v[np.argmax(np.abs(v))] < 0 else v
+    return v * np.where(v[np.argmax(np.abs(v), axis=0), np.arange(v.shape[1])] < 0, -1.0, 1.0)
 
 
 def lowest(H: np.ndarray) -> float:
@@ -1010,7 +1013,7 @@ class ContinuationRun:
         """(smallest eigenvalue, its eigenvector, the softest eigenvector of the other parity or
         None) of the stiffness K, each signed so that its largest entry is positive."""
         w, V = K.eigenpairs(min(SEED_MODES, K.H.shape[0]))
-        V = V * np.where(V[np.argmax(np.abs(V), axis=0), np.arange(V.shape[1])] < 0, -1.0, 1.0)
+        V = signed(V)
         first = self.parity(V[:, 0])
         other = next((V[:, j] for j in range(1, V.shape[1]) if self.parity(V[:, j]) != first), None)
         return float(w[0]), V[:, 0], other
@@ -1041,7 +1044,8 @@ class ContinuationRun:
         boost = 1.0
         # chunks until the next try of a glide, and the wait after a failed one: the first try after
         # 1/8 of a period of the thin beam's slowest mode (a snap that short is fast throughout), then
-        # after every chunk while the glides succeed, else after waits of 8, 16, 32 and 64 chunks
+        # after every chunk while the glides succeed, else after a wait doubled at each failure (from
+        # 8 chunks at the snap's start, from 1 after a glide that went on), up to 64
         wait, backoff = 4, 8
         try:
             while done < limit:

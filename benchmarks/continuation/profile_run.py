@@ -40,10 +40,21 @@ def one(scene, num):
                (C.Stiffness, "__init__", "factorisations (Cholesky or LU)"), (C.Stiffness, "solve", "solves"),
                (C.scipy.linalg, "eigh", eigen), (C.scipy.linalg, "eigvalsh", eigen),
                (C.band.Band, "eigenpairs", eigen), (C.band.Band, "lowest", eigen),
-               (run, "snap", "snaps (LAMMPS damped dynamics, their settling checks included)")]
+               (run, "snap", "snaps (all of them: dynamics, implicit steps, settling checks)"),
+               (run, "glide", "the snaps' implicit steps (TR-BDF2, their Hessians and solves included)")]
     originals = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in wrapped]
     for obj, attr, name in wrapped:
         setattr(obj, attr, timed(name, getattr(obj, attr)))
+    lmp = ff.lmp
+    command = lmp.command
+    md = timed("the snaps' damped dynamics (LAMMPS runs of 10 MD steps or more)", command)
+
+    def dispatch(cmd):  # (the force calls are runs of 1 step and set-ups of 0)
+        words = cmd.split()
+        return md(cmd) if len(words) > 1 and words[0] == "run" and int(words[1]) >= 10 else command(cmd)
+
+    lmp.command = dispatch
+    originals.append((lmp, "command", command))
     try:
         t0 = time.perf_counter()
         outcome, _ = run.run()
