@@ -1243,13 +1243,16 @@ class ContinuationRun:
         grow = 1.0 if order == 1 else 1.0 / (order + 1.0)  # (backward Euler's steps as they always were)
         self._glide_K, self._glide_A = None, {}  # the Hessian the steps keep, and M + c K by c
         rtol = self.s.glide_rtol
+        acc = None  # M^-1 f at q: the whole step and the first half start from it (TR-BDF2 needs it)
         try:
             while tau < tau_max and steps < GLIDE_STEPS:
                 h = min(h, tau_max - tau)
                 if h < shortest:
                     break
-                whole = step(q, v, h)
-                first = step(q, v, 0.5 * h) if whole is not None else None
+                if order == 2 and acc is None:
+                    acc = self.ff.forces(q) / self.mass
+                whole = step(q, v, h, acc)
+                first = step(q, v, 0.5 * h, acc) if whole is not None else None
                 second = step(*first, 0.5 * h) if first is not None else None
                 if second is None:
                     h *= 0.5
@@ -1260,6 +1263,7 @@ class ContinuationRun:
                     h *= max(0.2, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 0.5
                     continue
                 q, v = second
+                acc = None
                 tau += h
                 steps += 1
                 h *= min(2.0, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 2.0
@@ -1272,21 +1276,23 @@ class ContinuationRun:
             return None
         return q, v, tau, False
 
-    def _euler(self, q: np.ndarray, v: np.ndarray, h: float):
+    def _euler(self, q: np.ndarray, v: np.ndarray, h: float, acc: Optional[np.ndarray] = None):
         """One backward Euler step of the damped dynamics from (q, v), the stage y = y0 + h F(y):
-        (q1, v1), or None."""
+        (q1, v1), or None (``acc`` is not needed)."""
         q1 = self._stage(q, v, h)
         return None if q1 is None else (q1, (q1 - q) / h)
 
-    def _trbdf2(self, q: np.ndarray, v: np.ndarray, h: float):
+    def _trbdf2(self, q: np.ndarray, v: np.ndarray, h: float, acc: Optional[np.ndarray] = None):
         """One TR-BDF2 step of the damped dynamics from (q, v), y' = F(y) with y = (q, v) and
         F = (v, M^-1 f(q) - gamma v): a trapezoidal stage over a fraction a = 2 - sqrt(2) of h, then
         BDF2 over the rest.  Second order and L-stable (the stiff modes are damped, not rung); both
-        stages solve y = b + d F(y) with the same d = a h / 2, so they share M + c K.  (q1, v1), or None."""
+        stages solve y = b + d F(y) with the same d = a h / 2, so they share M + c K.  ``acc``: M^-1 f(q),
+        where the caller has it.  (q1, v1), or None."""
         a = 2.0 - math.sqrt(2.0)
         d = 0.5 * a * h
         g = self.s.gamma
-        acc = self.ff.forces(q) / self.mass
+        if acc is None:
+            acc = self.ff.forces(q) / self.mass
         bq, bv = q + d * v, v + d * (acc - g * v)
         qg = self._stage(bq, bv, d)
         if qg is None:
