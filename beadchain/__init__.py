@@ -4,6 +4,7 @@ Entry points:
     Scene, Protocol     the plain-data description of one run (beadchain.model.scene)
     run(scene)          run it in LAMMPS -> RunResult (beadchain.engine.runner)
     Pair, find_dstar    the verified critical distance D* of a pair (beadchain.search)
+    find_dstar_direct   beside it, D* solved as the bifurcation point the loading path passes
     Trajectory          a run's dump, read with MDAnalysis (beadchain.analysis)
     theory              xi_N, frequencies, Bellini-truss predictions (beadchain.model.theory)
 
@@ -18,6 +19,7 @@ from .model import theory  # noqa: E402
 from .engine.runner import LammpsRunner, run  # noqa: E402
 from .engine.result import RunResult  # noqa: E402
 from .search.dstar import DstarResult, Pair, find_dstar  # noqa: E402
+from .search.direct import DirectResult, find_dstar_direct  # noqa: E402
 
 
 def __getattr__(name):  # MDAnalysis is imported only when a trajectory is read
@@ -30,6 +32,6 @@ def __getattr__(name):  # MDAnalysis is imported only when a trajectory is read
 
 __all__ = [
     "__version__", "Scene", "Protocol", "run", "LammpsRunner", "RunResult", "theory",
-    "Pair", "find_dstar", "DstarResult", "Trajectory",
+    "Pair", "find_dstar", "DstarResult", "find_dstar_direct", "DirectResult", "Trajectory",
     "BeadchainError", "ParameterError", "SimulationError",
 ]

@@ -241,9 +241,10 @@ def run_cmd(as_json, write_dir, dump_path, progress, **kw):
 @click.option("--no-coast", is_flag=True, help="The approach path at the approach rate throughout (no coast).")
 @click.option("--cache", "cache_path", type=click.Path(dir_okay=False), default=None, help="File of finished runs (JSON lines); a repeated or resumed search reruns nothing. [default: runs.jsonl in the folder $BEADCHAIN_CACHE, else in ~/.cache/beadchain]")
 @click.option("--no-cache", is_flag=True, help="Neither read nor write any cache: finished runs and the shared approach phase are computed afresh and kept in memory only.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...); progress stays on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (dstar, lo, hi, err, status, checks, levels, runs, wall_s, ...; with --method direct, 'direct' as well); progress stays on stderr.")
+@click.option("--method", type=click.Choice(["bisect", "direct"]), default="bisect", show_default=True, help="direct: after the verified bisection, solve for the bifurcation point the loading path passes through at D* (quasi-static protocol only), confirmed by two runs at D_c -+ 1% of the bracket's width; printed beside the bisection's D*, with the difference. Where the case does not confirm it, says so and the bisection's D* stands.")
 def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_factor, no_coast, cache_path, no_cache,
-              as_json, **kw):
+              as_json, method, **kw):
     """Find the critical distance D* for (t, T, N), verified on the case itself.
 
     Brackets D* (the low end gives 'thick', the high end 'thin') and shrinks the bracket by
@@ -286,14 +287,25 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
             click.echo(f"round {info['round']}: {info['runs']} runs, bracket [{_fmt(info['lo'])}, {_fmt(info['hi'])}]",
                        err=True)
 
+        if method == "direct" and scene.protocol.protocol != "quasistatic":
+            raise ParameterError("method", method, "direct follows the quasi-static continuation: drop --protocol dynamic")
+        pair = Pair(scene.t, scene.T, scene.N, scene.Ec)
         with disk_cache(not no_cache):
-            res = find_dstar(Pair(scene.t, scene.T, scene.N, scene.Ec), tol=tol, protocol=scene.protocol,
+            res = find_dstar(pair, tol=tol, protocol=scene.protocol,
                              workers=workers, guess=guess, cache=cache, progress=progress, spread=spread, verify=verify,
                              decide_early=decide_early)
+        direct = None
+        if method == "direct":
+            from .search.direct import find_dstar_direct
+
+            direct = find_dstar_direct(pair, res, progress=lambda m: click.echo(m, err=True))
     except BeadchainError as exc:
         _fail(exc)
     if as_json:
-        click.echo(json.dumps(res.to_dict()))
+        out = res.to_dict()
+        if direct is not None:
+            out["direct"] = direct.to_dict()
+        click.echo(json.dumps(out))
         return
     click.echo(f"D*        {res.dstar:.6g} +- {res.err:.2g}  (lambda = D*/(t+T) = {res.lam:.5g})  [{res.status}]")
     click.echo(f"bracket   [{res.lo:.6g} {res.lo_run['outcome']}, {res.hi:.6g} {res.hi_run['outcome']}]")
@@ -320,6 +332,14 @@ def dstar_cmd(tol, workers, guess, spread, verify, decide_early, coast_rate_fact
                       if lv.get("explained_by_joint_check") else "")
                    + ("; rate and imperfection refined together" if lv.get("joint_refined") else ""))
     click.echo(f"regime    {res.regime}")
+    if direct is not None:
+        if direct.status == "confirmed":
+            within = "within" if abs(direct.difference) <= res.err else "OUTSIDE"
+            click.echo(f"direct    D_c = {direct.dstar:.9g}: {direct.below} at D_c - {direct.delta:.2g}, {direct.above} at "
+                       f"D_c + {direct.delta:.2g}; D_c - D* = {direct.difference:+.2g}, {within} the bisection's err "
+                       f"({direct.wall_s:.1f} s)")
+        else:
+            click.echo(f"direct    {direct.status}: {direct.note}; the bisection's D* stands ({direct.wall_s:.1f} s)")
     if res.status != "converged":
         click.echo(f"warning   {res.status}: the +- above is the measured spread, not a converged error (see error)", err=True)
 

@@ -784,6 +784,9 @@ class ContinuationRun:
         self.glided_steps = 0  # the snaps' time crossed by implicit steps (ContinuationRun.glide), in MD steps
         self.glide_order = 2  # the implicit steps' order: 2 (TR-BDF2), or 1 (backward Euler, as a check)
         self.accepted = 0
+        # called as on_state(eps, q, Stiffness) with every accepted stable state after contact (the
+        # direct D* solve, beadchain.search.direct, starts from them)
+        self.on_state: Optional[Callable] = None
         n1 = scene.N - 1  # a free coordinate's mass (a bead's, rho w tau l), thin beam first
         self.mass = np.concatenate([np.full(2 * n1, scene.t / scene.N), np.full(2 * n1, scene.T / scene.N)])
         self.wall_limit = wall_limit if wall_limit is not None else num.wall_limit
@@ -909,6 +912,8 @@ class ContinuationRun:
                     eps_c = branch.eps[-1]
                 st = self.observe(branch.eps[-1], branch.q[-1], touching)
                 self.accepted += 1
+                if self.on_state is not None:
+                    self.on_state(branch.eps[-1], branch.q[-1], branch.K)
                 if st in STATE_CODES:
                     return STATE_CODES[st], eps_c
                 if self.progress is not None:

@@ -1,0 +1,298 @@
+"""D* solved directly, as the bifurcation point the loading path passes through (``dstar --method direct``).
+
+The two runs of a D* search's final bracket follow one path of stable equilibria up to a dip of
+the smallest eigenvalue of the Hessian; past it, one path leads to the thick beam's snap and the
+other to the thin beam's.  The dip is an imperfect bifurcation whose imperfection is D - D_c: at
+N = 2 (0.02, 0.04) its depth is A |D - D_c|^(2/3) within 4% in seven runs on both sides
+(benchmarks/direct/dip_depth.md).  At D_c the path passes through the bifurcation point itself:
+an equilibrium f(q; eps, D) = 0 whose Hessian K has a null mode phi with phi . df/deps = 0 (where
+the one-parameter family at fixed D has a branch point, not a fold).  That point is solved for
+z = (q, phi, eps, D), 2n + 2 unknowns, by Gauss-Newton steps on
+
+    f(q; eps, D) = 0,   K(q) phi = 0,   phi . phi = 1,   phi . df/deps (q; eps, D) = 0,
+
+every term from LAMMPS's forces (K phi and df/deps by central differences, the Jacobian by central
+differences of the whole), with the free coordinates taken relative to each beam's clamp line, so
+that D moves the beams apart rigidly.  The starts are the dips of the smallest eigenvalue, deepest
+first, between the last event the two bracket runs share and the first where they part.  The step
+is a least-squares one: at the solution the Jacobian is singular along the strain (the bifurcation
+point is degenerate there), while D is determined.
+
+A solution is a number only once the case confirms it: two runs of the continuation at the final
+settings at D_c - delta and D_c + delta must give 'thick' and 'thin'; else the next start is tried.
+At 36 of the 41 regime pairs one is confirmed, each within the bisection's err of its D*
+(benchmarks/direct/regimes_direct.md).  At near-equal pairs (T/t 1.2-1.4 at N = 4, and N = 62
+(0.0125, 0.0175)) the solve does not converge or reaches a point with 'thin' on both sides: the
+result says so and the bisection's D* stands.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import List, Optional
+
+import numpy as np
+
+from ..errors import BeadchainError, ParameterError
+from ..model.scene import Protocol
+
+ITERATIONS = 16  # Gauss-Newton steps at most
+DELTA = 0.01  # the confirmation runs sit this x the search's tol either side of D_c (by default)
+CANDIDATES = 4  # dips tried, deepest first
+# two bracket runs share an event of one kind at strains this close (relative), in either of two
+# readings: across a bracket of 1e-4 the events the runs share moved by up to 6e-4 of their strain at
+# N = 4 (0.02, 0.04) and more than 1e-3 at N = 2 (0.03, 0.04), while the snaps where they part lie
+# 4e-3 apart at N = 62 (0.01, 0.1); the dips of both windows are tried
+SHARED = (1e-2, 1e-3)
+
+
+@dataclass
+class DirectResult:
+    """The direct solve beside a bisection: ``dstar`` is D_c where ``confirmed``, else None."""
+
+    # 'confirmed', 'not-confirmed' (a solution the runs at D_c -+ delta contradict), 'no-solution', or
+    # 'failed' (a run raised: note says why; the bisection's result is untouched)
+    status: str
+    dstar: Optional[float]
+    delta: float
+    eps: Optional[float] = None  # the strain of the bifurcation point
+    below: Optional[str] = None  # the outcomes at D_c - delta and D_c + delta
+    above: Optional[str] = None
+    bisection_dstar: float = math.nan
+    bisection_err: float = math.nan
+    difference: Optional[float] = None  # dstar - bisection_dstar
+    attempts: List[dict] = field(default_factory=list)  # per start: its dip, the solution, why it was left
+    wall_s: float = 0.0
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class _Recorded:
+    """One continuation run of a scene with its accepted stable states (strain, q, smallest eigenvalue)."""
+
+    def __init__(self, scene, keep: bool = True):
+        from ..engine.continuation import ContinuationRun
+        from ..engine.numerics import resolve
+
+        self.scene = scene
+        self.num = resolve(scene)
+        self.states: list = []
+        self._tmp = tempfile.TemporaryDirectory(prefix="beadchain-direct-")
+        self.run = ContinuationRun(scene, Path(self._tmp.name), self.num)
+        if keep:
+            self.run.on_state = lambda eps, q, K: self.states.append((float(eps), q.copy(), K))
+        self.outcome, _ = self.run.run()
+        self.events = [(e.kind, float(e.eps)) for e in self.run.events]
+
+    def lowest(self) -> list:
+        """(eps, q, smallest eigenvalue) of every stable state kept."""
+        return [(eps, q, float(K.lowest())) for eps, q, K in self.states]
+
+    def close(self):
+        self.run.close()
+        self._tmp.cleanup()
+
+
+def _window(a: list, b: list, shared_tol: float) -> tuple:
+    """The strains between the last event two runs share (the same kind within ``shared_tol`` in
+    strain, relative) and the later of the first events where they part."""
+    shared = 0
+    while shared < min(len(a), len(b)) and a[shared][0] == b[shared][0] \
+            and abs(a[shared][1] - b[shared][1]) <= shared_tol * abs(b[shared][1]):
+        shared += 1
+    start = a[shared - 1][1] if shared else 0.0
+    ends = [r[shared][1] for r in (a, b) if len(r) > shared]
+    return start, max(ends) if ends else math.inf
+
+
+def _dips(states: list, lo: float, hi: float, D: float) -> list:
+    """Interior local minima of the smallest eigenvalue in (lo, hi) of a run at D: (lam, eps, q, D)."""
+    out = []
+    for i in range(1, len(states) - 1):
+        eps, q, lam = states[i]
+        if lo < eps < hi and 0.0 < lam < states[i - 1][2] and lam <= states[i + 1][2]:
+            out.append((lam, eps, q, D))
+    return out
+
+
+class BranchPoint:
+    """The extended system of a bifurcation point on LAMMPS's forces, for one pair."""
+
+    def __init__(self, run):
+        self.run = run
+        self.ff = run.ff
+        self.scene = run.scene
+        self.n = self.ff.n
+        t = self.scene.t
+        half = self.n // 2
+        self.shift = np.zeros(self.n)  # d q / d D at fixed relative coordinates: each beam with its clamps
+        self.shift[0:half:2] = -0.5
+        self.shift[half::2] = 0.5
+        self.ftol = run.s.ftol
+        self.check_strain = run.num.check_strain
+        self.hK = 1e-4 * t  # K phi by central differences of the forces along phi
+        self.he = 1e-6  # df/deps by central differences in the strain
+        self.steps = np.concatenate([np.full(self.n, 1e-6 * t), np.full(self.n, 1e-4), [1e-6], [1e-6 * t]])
+
+    def _forces(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
+        ff = self.ff
+        if ff.scene.D != D:  # the clamp lines at D (the copies of the Hessian follow ff.scene.D)
+            ff.scene = ff.scene.replace(D=D)
+            ff.eps = None
+        ff.set_strain(eps)
+        return ff.forces(qr + D * self.shift)
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """The four equations, each in units of its tolerance: forces / force_tol, K phi in force_tol
+        per t, the norm to 1e-6, phi . df/deps in force_tol per check_strain."""
+        n, t = self.n, self.scene.t
+        qr, phi, eps, D = z[:n], z[n:2 * n], z[2 * n], z[2 * n + 1]
+        f = self._forces(qr, eps, D)
+        kphi = -(self._forces(qr + self.hK * phi, eps, D) - self._forces(qr - self.hK * phi, eps, D)) / (2.0 * self.hK)
+        fe = (self._forces(qr, eps + self.he, D) - self._forces(qr, eps - self.he, D)) / (2.0 * self.he)
+        big = float(np.max(self.ftol))
+        return np.concatenate([f / self.ftol, kphi * t / self.ftol, [1e6 * (phi @ phi - 1.0)],
+                               [phi @ fe * self.check_strain / big]])
+
+    def start(self, eps: float, q: np.ndarray, D: float) -> np.ndarray:
+        """z at a state q (absolute coordinates) of a run at D, phi its softest mode."""
+        self._forces(q - D * self.shift, eps, D)  # (the clamp lines at D and eps)
+        H = self.ff.hessian(q, self.run.s.h)
+        w, V = np.linalg.eigh(H)
+        return np.concatenate([q - D * self.shift, V[:, 0], [eps, D]])
+
+    def solve(self, z: np.ndarray) -> tuple:
+        """Gauss-Newton from z: (z, converged, iterations, the last residual's largest term)."""
+        from ..engine.forcefield import OutsideBox
+
+        n = self.n
+        last_D = math.inf
+        for it in range(ITERATIONS):
+            try:
+                g = self.residual(z)
+            except OutsideBox:
+                return z, False, it, math.inf
+            worst = float(np.max(np.abs(g[:n])))
+            moved = abs(z[2 * n + 1] - last_D)
+            # converged: in equilibrium, and D settled to 1e-10 of the pair's size
+            if worst < 1.0 and moved < 1e-10 * (self.scene.t + self.scene.T):
+                return z, True, it, float(np.max(np.abs(g)))
+            J = np.empty((len(g), len(z)))
+            try:
+                for k in range(len(z)):
+                    dz = np.zeros_like(z)
+                    dz[k] = self.steps[k]
+                    J[:, k] = (self.residual(z + dz) - self.residual(z - dz)) / (2.0 * self.steps[k])
+            except OutsideBox:
+                return z, False, it, math.inf
+            last_D = z[2 * n + 1]
+            z = z + np.linalg.lstsq(J, -g, rcond=None)[0]
+            if not np.all(np.isfinite(z)):
+                return z, False, it + 1, math.inf
+        return z, False, ITERATIONS, math.inf
+
+    def smallest(self, z: np.ndarray) -> tuple:
+        """The two smallest eigenvalues of LAMMPS's Hessian at z's state."""
+        n = self.n
+        qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
+        self._forces(qr, eps, D)
+        w = np.linalg.eigvalsh(self.ff.hessian(qr + D * self.shift, self.run.s.h))
+        return float(w[0]), float(w[1])
+
+
+def find_dstar_direct(pair, bisection, delta: Optional[float] = None, progress=None) -> DirectResult:
+    """The direct solve beside a finished bisection (:func:`beadchain.search.dstar.find_dstar`, the
+    quasi-static protocol): started from the dips of its final bracket's two runs, confirmed by
+    runs at D_c -+ ``delta`` (default: DELTA x the bracket's width)."""
+    from .dstar import DstarResult, Pair
+
+    start_time = time.perf_counter()
+    if not isinstance(pair, Pair):
+        raise ParameterError("pair", pair, "must be a beadchain.Pair(t, T, N, Ec)")
+    if not isinstance(bisection, DstarResult):
+        raise ParameterError("bisection", type(bisection).__name__, "must be the DstarResult of find_dstar for this pair")
+    if (bisection.t, bisection.T, bisection.N) != (pair.t, pair.T, pair.N):
+        raise ParameterError("bisection", f"(t, T, N) = ({bisection.t}, {bisection.T}, {bisection.N})",
+                             f"is another pair's search: give the one of ({pair.t}, {pair.T}, {pair.N})")
+    p = Protocol(**bisection.protocol)
+    if p.protocol != "quasistatic":
+        raise ParameterError("protocol", p.protocol, "the direct solve follows the quasi-static continuation: "
+                             "give the quasi-static protocol")
+    lo, hi = bisection.lo, bisection.hi
+    width = hi - lo
+    delta = DELTA * width if delta is None else delta
+    if not (isinstance(delta, (int, float)) and 0.0 < delta < width):
+        raise ParameterError("delta", delta, f"must be in (0, the bracket's width {width:.3g})")
+    say = progress or (lambda msg: None)
+    result = DirectResult(status="no-solution", dstar=None, delta=delta, bisection_dstar=bisection.dstar,
+                          bisection_err=bisection.err)
+    runs = {}
+    try:
+        return _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection)
+    except BeadchainError as exc:  # a run that failed: said, and the bisection's D* stands
+        result.status, result.dstar = "failed", None
+        result.note = f"{type(exc).__name__}: {exc}"
+        return result
+    finally:
+        for r in runs.values():
+            r.close()
+        result.wall_s = time.perf_counter() - start_time
+
+
+def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> DirectResult:
+    """The bracket's runs again (kept in ``runs``), their dips, the solves and the confirmations."""
+    for side, D in (("lo", lo), ("hi", hi)):
+        runs[side] = _Recorded(pair.at(D, p))
+    a, b = runs["lo"], runs["hi"]
+    if (a.outcome, b.outcome) != ("thick", "thin"):
+        result.note = f"the bracket's runs gave {a.outcome} and {b.outcome} again, not thick and thin"
+        return result
+    found, windows = {}, []
+    low_a, low_b = a.lowest(), b.lowest()
+    for tol_ in SHARED:
+        e0, e1 = _window(a.events, b.events, tol_)
+        windows.append(f"({e0:.6g}, {e1:.6g})")
+        for dip in _dips(low_a, e0, e1, lo) + _dips(low_b, e0, e1, hi):
+            found[(dip[3], dip[1])] = dip
+    dips = sorted(found.values(), key=lambda d: d[0])[:CANDIDATES]
+    if not dips:
+        result.note = f"no dip of the smallest eigenvalue in eps {' or '.join(windows)}, where the runs part"
+        return result
+    system = BranchPoint(a.run)
+    for lam, eps, q, D0 in dips:
+        attempt = dict(start_D=D0, start_eps=eps, start_lam=lam)
+        say(f"direct: from the dip at eps = {eps:.6g} (lambda = {lam:.2e}) of D = {D0:.7g}")
+        z, ok, its, worst = system.solve(system.start(eps, q, D0))
+        n = system.n
+        Dc, ec = float(z[2 * n + 1]), float(z[2 * n])
+        attempt.update(converged=ok, iterations=its, D=Dc, eps=ec, residual=worst)
+        result.attempts.append(attempt)
+        if not ok:
+            attempt["left"] = "Gauss-Newton did not converge"
+            continue
+        attempt["lam"], attempt["lam2"] = system.smallest(z)
+        if not lo - width <= Dc <= hi + width:
+            attempt["left"] = f"D = {Dc:.7g} lies outside the bracket widened by its width"
+            continue
+        below = _Recorded(pair.at(Dc - delta, p), keep=False)
+        above = _Recorded(pair.at(Dc + delta, p), keep=False)
+        below.close()
+        above.close()
+        attempt.update(below=below.outcome, above=above.outcome)
+        say(f"direct: D = {Dc:.9g}; {below.outcome} at D - {delta:.2g}, {above.outcome} at D + {delta:.2g}")
+        if (below.outcome, above.outcome) == ("thick", "thin"):
+            result.status, result.dstar, result.eps = "confirmed", Dc, ec
+            result.below, result.above = below.outcome, above.outcome
+            result.difference = Dc - bisection.dstar
+            result.note = (f"the outcome switches between D_c - {delta:.2g} and D_c + {delta:.2g} at the final settings "
+                           "(the bisection's checks of those settings are not repeated here)")
+            return result
+        attempt["left"] = f"{below.outcome} at D - delta and {above.outcome} at D + delta, not thick and thin"
+        result.status = "not-confirmed"
+    result.note = "; ".join(a_.get("left", "") for a_ in result.attempts)
+    return result
