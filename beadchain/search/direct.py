@@ -20,10 +20,10 @@ point is degenerate there), while D is determined.
 
 A solution is a number only once the case confirms it: two runs of the continuation at the final
 settings at D_c - delta and D_c + delta must give 'thick' and 'thin'; else the next start is tried.
-At 36 of the 41 regime pairs one is confirmed, each within the bisection's err of its D*
-(benchmarks/direct/regimes_direct.md).  At near-equal pairs (T/t 1.2-1.4 at N = 4, and N = 62
-(0.0125, 0.0175)) the solve does not converge or reaches a point with 'thin' on both sides: the
-result says so and the bisection's D* stands.
+At 37 of the 41 regime pairs one is confirmed, each within the bisection's err of its D*
+(benchmarks/direct/regimes_direct.md).  At near-equal pairs (T/t 1.2-1.4 at N = 4) the solve does
+not converge or reaches a point with 'thin' on both sides: the result says so and the bisection's
+D* stands.
 """
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import List, Optional
 
 import numpy as np
+import scipy.linalg
 
 from ..errors import BeadchainError, ParameterError
 from ..model.scene import Protocol
@@ -175,7 +176,7 @@ class BranchPoint:
         for it in range(ITERATIONS):
             try:
                 g = self.residual(z)
-            except OutsideBox:
+            except (OutsideBox, ParameterError):  # a bead outside the box, or D where the beams overlap
                 return z, False, it, math.inf
             worst = float(np.max(np.abs(g[:n])))
             moved = abs(z[2 * n + 1] - last_D)
@@ -188,10 +189,12 @@ class BranchPoint:
                     dz = np.zeros_like(z)
                     dz[k] = self.steps[k]
                     J[:, k] = (self.residual(z + dz) - self.residual(z - dz)) / (2.0 * self.steps[k])
-            except OutsideBox:
+            except (OutsideBox, ParameterError):
                 return z, False, it, math.inf
             last_D = z[2 * n + 1]
-            z = z + np.linalg.lstsq(J, -g, rcond=None)[0]
+            # (a complete orthogonal factorisation: the least-squares step of least norm, several
+            # times faster than the SVD's at n in the thousands, and the same D)
+            z = z + scipy.linalg.lstsq(J, -g, lapack_driver="gelsy")[0]
             if not np.all(np.isfinite(z)):
                 return z, False, it + 1, math.inf
         return z, False, ITERATIONS, math.inf

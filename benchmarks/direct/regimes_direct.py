@@ -2,14 +2,18 @@
 """The direct D* solve beside the bisection, at every regime pair (and optionally more N).
 
     python benchmarks/direct/regimes_direct.py [--N 2 --N 4 --N 62] [--extra 16,0.02,0.06 ...] [--out DIR]
+    python benchmarks/direct/regimes_direct.py --from-sweep data/results/paper_sweep_qs/paper_sweep.csv --out DIR
 
 For each pair of data/results/regimes.csv (N = 2, 4, 62; T/t 1.2-10), one verified quasi-static
 bisection (fresh cache, 2 workers, tol 1e-4) and then beadchain.search.direct.find_dstar_direct
 from its final bracket: whether the bifurcation point was found and confirmed (thick at D_c - delta,
 thin at D_c + delta, delta = 1% of the bracket), its difference from the bisection's D* against
 that D*'s err, and from the dynamic converged reference against the reference's err plus delta.
-Writes regimes_direct.csv and regimes_direct.md; resumes from the csv.
+Writes regimes_direct.csv and regimes_direct.md; resumes from the csv. ``--from-sweep`` takes the
+pairs and their committed brackets, D* and err from a sweep's CSV instead (no new bisection; the
+bisection columns are the sweep's, with its wall time), and has no dynamic references.
 """
+import json
 import argparse
 import csv
 import os
@@ -35,7 +39,23 @@ def pairs(Ns, extra):
     return out
 
 
-def one(N, t, T, ref, ref_err, workers):
+def from_sweep(path):
+    """(N, t, T, ref, ref_err, its DstarResult) of every finished row of a sweep's CSV."""
+    from beadchain.search.dstar import DstarResult
+
+    out = []
+    for r in csv.DictReader(open(path)):
+        if r["status"] != "ok" or not r["lo"]:
+            continue
+        N, t, T = int(r["N"]), float(r["t"]), float(r["T"])
+        res = DstarResult(t=t, T=T, N=N, dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]),
+                          err=float(r["err"]), err_note="", lo_run={}, hi_run={},
+                          protocol=json.loads(r["final_protocol"]), wall_s=float(r["wall_s"]))
+        out.append((N, t, T, float("nan"), float("nan"), res))
+    return out
+
+
+def one(N, t, T, ref, ref_err, workers, res=None):
     from beadchain.engine.approach import disk_cache
     from beadchain.search.direct import find_dstar_direct
     from beadchain.search.dstar import Pair, find_dstar
@@ -44,25 +64,31 @@ def one(N, t, T, ref, ref_err, workers):
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["BEADCHAIN_CACHE"] = tmp
         with disk_cache(True):
-            t0 = time.perf_counter()
-            res = find_dstar(pair, workers=workers, cache=Path(tmp) / "runs.jsonl")
-            wall = time.perf_counter() - t0
+            if res is None:
+                t0 = time.perf_counter()
+                res = find_dstar(pair, workers=workers, cache=Path(tmp) / "runs.jsonl")
+                wall = time.perf_counter() - t0
+            else:
+                wall = res.wall_s
             d = find_dstar_direct(pair, res)
     row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), bisect_dstar=res.dstar, bisect_err=res.err,
                bisect_status=res.status, bisect_wall_s=round(wall, 2), direct_status=d.status, direct_dstar=d.dstar,
                direct_eps=d.eps, delta=d.delta, direct_minus_bisect=d.difference,
                within_bisect_err=None if d.dstar is None else abs(d.difference) <= res.err,
                ref_dstar=ref, ref_err=ref_err,
-               direct_minus_ref=None if d.dstar is None else d.dstar - ref,
+               direct_minus_ref=None if d.dstar is None or ref != ref else d.dstar - ref,
                within_ref_err=None if d.dstar is None or ref != ref else abs(d.dstar - ref) <= ref_err + d.delta,
                direct_wall_s=round(d.wall_s, 2), note=d.note if d.status != "confirmed" else "")
     return row
 
 
-def report(rows, out: Path):
+def report(rows, out: Path, source=None):
     conf = [r for r in rows if r["direct_status"] == "confirmed"]
-    lines = [f"The direct solve beside the bisection: {len(rows)} pairs, one verified bisection each (tol 1e-4, 2 workers, "
-             f"fresh cache, {os.cpu_count()} cores), then the direct solve from its final bracket.", "",
+    head = (f"The direct solve beside the bisection: {len(rows)} pairs, one verified bisection each (tol 1e-4, 2 workers, "
+            f"fresh cache, {os.cpu_count()} cores), then the direct solve from its final bracket.") if source is None else (
+            f"The direct solve from the committed brackets of {source} ({len(rows)} pairs; the bisection's wall time is "
+            f"the sweep's), {os.cpu_count()} cores.")
+    lines = [head, "",
              "| N | t | T | T/t | bisection D* (err) | direct | D_c | D_c - D* | within err | D_c - dynamic ref (err) | "
              "bisection s | direct s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     def fmt(r, k, spec):
@@ -78,9 +104,9 @@ def report(rows, out: Path):
     within = sum(1 for r in conf if str(r["within_bisect_err"]) == "True")
     within_ref = sum(1 for r in conf if str(r["within_ref_err"]) == "True")
     with_ref = sum(1 for r in conf if str(r["within_ref_err"]) in ("True", "False"))
+    refs = f", within the dynamic reference's err + delta in {within_ref} of {with_ref}" if with_ref else ""
     lines += ["", f"Confirmed at {len(conf)} of {len(rows)} pairs (thick at D_c - delta, thin at D_c + delta, delta = 1% of "
-                  f"the bracket); of those, D_c within the bisection's err in {within}, within the dynamic reference's err "
-                  f"+ delta in {within_ref} of {with_ref}."]
+                  f"the bracket); of those, D_c within the bisection's err in {within}{refs}."]
     for r in rows:
         if r["direct_status"] != "confirmed":
             lines.append(f"- N = {r['N']} ({float(r['t']):g}, {float(r['T']):g}): {r['direct_status']}: {r['note']}")
@@ -93,6 +119,7 @@ def main():
     ap.add_argument("--N", type=int, action="append", default=None)
     ap.add_argument("--extra", action="append", default=[], help="N,t,T of a pair outside the regime set")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--from-sweep", default=None, help="a sweep's CSV: its pairs and brackets, no new bisection")
     ap.add_argument("--out", default=str(HERE))
     args = ap.parse_args()
     out = Path(args.out)
@@ -100,11 +127,13 @@ def main():
     path = out / "regimes_direct.csv"
     done = {(int(r["N"]), float(r["t"]), float(r["T"])): r for r in csv.DictReader(open(path))} if path.exists() else {}
     rows = []
-    for N, t, T, ref, ref_err in pairs(args.N or [2, 4, 62], args.extra):
+    todo = from_sweep(args.from_sweep) if args.from_sweep else [
+        p + (None,) for p in pairs(args.N or [2, 4, 62], args.extra)]
+    for N, t, T, ref, ref_err, res in todo:
         if (N, t, T) in done:
             rows.append(done[(N, t, T)])
             continue
-        row = one(N, t, T, ref, ref_err, args.workers)
+        row = one(N, t, T, ref, ref_err, args.workers, res)
         print(row, flush=True)
         rows.append(row)
         with open(path, "a" if path.exists() else "w", newline="") as fh:
@@ -112,7 +141,7 @@ def main():
             if fh.tell() == 0:
                 w.writeheader()
             w.writerow(row)
-    report(rows, out)
+    report(rows, out, args.from_sweep)
 
 
 if __name__ == "__main__":
