@@ -41,7 +41,7 @@ from ..errors import BeadchainError, ParameterError
 from ..model.scene import Protocol
 
 ITERATIONS = 16  # Gauss-Newton steps at most
-DELTA = 0.01  # the confirmation runs sit this x the search's tol either side of D_c (by default)
+DELTA = 0.01  # the confirmation runs sit this x the bracket's width either side of D_c (by default)
 CANDIDATES = 4  # dips tried, deepest first
 # two bracket runs share an event of one kind at strains this close (relative), in either of two
 # readings: across a bracket of 1e-4 the events the runs share moved by up to 6e-4 of their strain at
@@ -87,7 +87,11 @@ class _Recorded:
         self.run = ContinuationRun(scene, Path(self._tmp.name), self.num)
         if keep:
             self.run.on_state = lambda eps, q, K: self.states.append((float(eps), q.copy(), K))
-        self.outcome, _ = self.run.run()
+        try:
+            self.outcome, _ = self.run.run()
+        except BaseException:  # (the caller never holds this object: its LAMMPS instance goes now)
+            self.close()
+            raise
         self.events = [(e.kind, float(e.eps)) for e in self.run.events]
 
     def lowest(self) -> list:
@@ -283,8 +287,8 @@ def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> Direc
             attempt["left"] = f"D = {Dc:.7g} lies outside the bracket widened by its width"
             continue
         below = _Recorded(pair.at(Dc - delta, p), keep=False)
-        above = _Recorded(pair.at(Dc + delta, p), keep=False)
         below.close()
+        above = _Recorded(pair.at(Dc + delta, p), keep=False)
         above.close()
         attempt.update(below=below.outcome, above=above.outcome)
         say(f"direct: D = {Dc:.9g}; {below.outcome} at D - {delta:.2g}, {above.outcome} at D + {delta:.2g}")
