@@ -173,6 +173,15 @@ class LammpsForceField:
         x[self.local[fixed], 1] = full[fixed, 1]
         self.eps = eps
 
+    def set_distance(self, D: float):
+        """Put the beams' clamp lines D apart (the scene's D; the end nodes and clamp beads move with
+        it, at the current strain).  A D at which the beams overlap is refused, as by Scene."""
+        if D == self.scene.D:
+            return
+        self.scene = self.scene.replace(D=D)
+        eps, self.eps = self.eps, None
+        self.set_strain(eps)
+
     def q_straight(self, eps: float) -> np.ndarray:
         return self.straight(eps)[self.free_ids].ravel()
 

@@ -139,18 +139,16 @@ class BranchPoint:
         self.shift[0:half:2] = -0.5
         self.shift[half::2] = 0.5
         self.ftol = run.s.ftol
+        self.ftol_max = float(np.max(self.ftol))
         self.check_strain = run.num.check_strain
         self.hK = 1e-4 * t  # K phi by central differences of the forces along phi
         self.he = 1e-6  # df/deps by central differences in the strain
         self.steps = np.concatenate([np.full(self.n, 1e-6 * t), np.full(self.n, 1e-4), [1e-6], [1e-6 * t]])
 
     def _forces(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
-        ff = self.ff
-        if ff.scene.D != D:  # the clamp lines at D (the copies of the Hessian follow ff.scene.D)
-            ff.scene = ff.scene.replace(D=D)
-            ff.eps = None
-        ff.set_strain(eps)
-        return ff.forces(qr + D * self.shift)
+        self.ff.set_distance(D)  # (the copies of the Hessian follow the force field's D)
+        self.ff.set_strain(eps)
+        return self.ff.forces(qr + D * self.shift)
 
     def residual(self, z: np.ndarray) -> np.ndarray:
         """The four equations, each in units of its tolerance: forces / force_tol, K phi in force_tol
@@ -160,16 +158,14 @@ class BranchPoint:
         f = self._forces(qr, eps, D)
         kphi = -(self._forces(qr + self.hK * phi, eps, D) - self._forces(qr - self.hK * phi, eps, D)) / (2.0 * self.hK)
         fe = (self._forces(qr, eps + self.he, D) - self._forces(qr, eps - self.he, D)) / (2.0 * self.he)
-        big = float(np.max(self.ftol))
         return np.concatenate([f / self.ftol, kphi * t / self.ftol, [1e6 * (phi @ phi - 1.0)],
-                               [phi @ fe * self.check_strain / big]])
+                               [phi @ fe * self.check_strain / self.ftol_max]])
 
     def start(self, eps: float, q: np.ndarray, D: float) -> np.ndarray:
         """z at a state q (absolute coordinates) of a run at D, phi its softest mode."""
         self._forces(q - D * self.shift, eps, D)  # (the clamp lines at D and eps)
-        H = self.ff.hessian(q, self.run.s.h)
-        w, V = np.linalg.eigh(H)
-        return np.concatenate([q - D * self.shift, V[:, 0], [eps, D]])
+        _, phi = self.run.solver.stiffness(q).softest()
+        return np.concatenate([q - D * self.shift, phi, [eps, D]])
 
     def solve(self, z: np.ndarray) -> tuple:
         """Gauss-Newton from z: (z, converged, iterations, the last residual's largest term)."""
@@ -208,7 +204,7 @@ class BranchPoint:
         n = self.n
         qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
         self._forces(qr, eps, D)
-        w = np.linalg.eigvalsh(self.ff.hessian(qr + D * self.shift, self.run.s.h))
+        w, _ = self.run.solver.stiffness(qr + D * self.shift).eigenpairs(2)
         return float(w[0]), float(w[1])
 
 
