@@ -48,6 +48,21 @@ def test_the_direct_solve_finds_where_the_outcome_switches_to_a_tenth_of_its_own
     a = d.attempts[-1]
     assert a["converged"] and a["residual"] < 1.0
     assert abs(a["lam"]) < 1e-6 * a["lam2"]
+    # the bracket's runs part along the static path: their states after the last shared event agree
+    assert d.parting["last"] == "continued" and d.parting["separation"] < 0.01
+
+
+def test_at_a_near_equal_pair_the_bracket_runs_part_in_a_shared_snap(tmp_path):
+    """N = 4 (0.025, 0.03), T/t = 1.2: the two runs of the final bracket share their events up to
+    and including a snap, and that snap's dynamics leaves them in states more than 0.25 t apart
+    (measured: 0.40 t, where runs parting along the static path differ by 0.002 t): the switch lies
+    in the snap's dynamics, and the result says so."""
+    pair = bc.Pair(0.025, 0.03, 4)
+    res = bc.find_dstar(pair, verify=False, cache=tmp_path / "runs.jsonl")
+    d = find_dstar_direct(pair, res)
+    assert d.parting["last"] == "snap" and d.parting["separation"] > 0.25, d.parting
+    if d.status != "confirmed":
+        assert "part in the snap's dynamics" in d.note
 
 
 def test_bad_delta_another_pairs_search_and_a_dynamic_bisection_are_refused(tmp_path):
@@ -91,3 +106,37 @@ def test_the_direct_solve_at_n62_agrees_with_the_independent_reference():
     assert abs(d.dstar - 0.0735890) < 1e-6
     assert abs(d.difference) <= res.err
     assert np.isfinite(d.eps)
+
+
+def test_the_block_jacobian_is_the_derivative_of_the_residual_with_the_beams_in_contact():
+    """The Gauss-Newton step's Jacobian, built from LAMMPS's Hessian, its derivative along phi and
+    two columns by differences, against central differences of the residual in every unknown, at
+    N = 4 (0.02, 0.04) on the softest stable state of a run next to D* (the beams touching): every
+    block within 1e-4 of its largest entry (measured: 2e-10 to 1e-5)."""
+    from beadchain.search.direct import BranchPoint, _Recorded
+
+    t, D = 0.02, 0.07355
+    run = _Recorded(bc.Pair(t, 0.04, 4).at(D, QS))
+    try:
+        eps, q, lam = min((s for s in run.lowest() if s[2] > 0), key=lambda s: s[2])
+        assert run.run.touching(q) and lam < 1e-4
+        system = BranchPoint(run.run)
+        z = system.start(eps, q, D)
+        f, kphi, fe = system._parts(z)
+        J = system.jacobian(z, fe)
+        n = system.n
+        steps = np.concatenate([np.full(n, 1e-6 * t), np.full(n, 1e-4), [1e-6], [1e-6 * t]])
+        Jfd = np.empty_like(J)
+        for k in range(2 * n + 2):
+            dz = np.zeros_like(z)
+            dz[k] = steps[k]
+            Jfd[:, k] = (system.residual(z + dz) - system.residual(z - dz)) / (2.0 * steps[k])
+        blocks = [slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + 2)]
+        for rows in (slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + 1), slice(2 * n + 1, 2 * n + 2)):
+            for cols in blocks:
+                scale = np.max(np.abs(Jfd[rows, cols]))
+                assert np.max(np.abs(J[rows, cols] - Jfd[rows, cols])) <= 1e-4 * scale, (rows, cols)
+        # and the blocks are not trivially zero where the system couples
+        assert np.max(np.abs(J[n:2 * n, :n])) > 0 and np.max(np.abs(J[2 * n + 1, :n])) > 0
+    finally:
+        run.close()

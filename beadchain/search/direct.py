@@ -11,9 +11,15 @@ z = (q, phi, eps, D), 2n + 2 unknowns, by Gauss-Newton steps on
 
     f(q; eps, D) = 0,   K(q) phi = 0,   phi . phi = 1,   phi . df/deps (q; eps, D) = 0,
 
-every term from LAMMPS's forces (K phi and df/deps by central differences, the Jacobian by central
-differences of the whole), with the free coordinates taken relative to each beam's clamp line, so
-that D moves the beams apart rigidly.  The starts are the dips of the smallest eigenvalue, deepest
+every term from LAMMPS's forces (K phi and df/deps by central differences), with the free
+coordinates taken relative to each beam's clamp line, so that D moves the beams apart rigidly.  The
+Jacobian is built from its blocks: LAMMPS's Hessian K, its derivative along phi (two Hessians), and
+the strain's and D's columns by central differences of the residual; three Hessians and twenty
+force calls a step, where the columns of all 2n + 2 unknowns by differences took 10 (2n + 2) force
+calls (the same D_c to 1e-12 at N = 2 to 128; the whole solve, its runs included, in 0.29-0.61 x
+the time at N = 16 to 128, and about the same at N = 2 and 4, benchmarks/direct/jacobian_cost.md).  An
+equilibrium is accepted at the Newton tolerance or, as in the continuation, within FLOOR x the
+round-off of LAMMPS's forces.  The starts are the dips of the smallest eigenvalue, deepest
 first, between the last event the two bracket runs share and the first where they part.  The step
 is a least-squares one: at the solution the Jacobian is singular along the strain (the bifurcation
 point is degenerate there), while D is determined.
@@ -21,9 +27,9 @@ point is degenerate there), while D is determined.
 A solution is a number only once the case confirms it: two runs of the continuation at the final
 settings at D_c - delta and D_c + delta must give 'thick' and 'thin'; else the next start is tried.
 At 37 of the 41 regime pairs one is confirmed, each within the bisection's err of its D*
-(benchmarks/direct/regimes_direct.md).  At near-equal pairs (T/t 1.2-1.4 at N = 4) the solve does
-not converge or reaches a point with 'thin' on both sides: the result says so and the bisection's
-D* stands.
+(benchmarks/direct/regimes_direct.md).  At near-equal pairs (T/t 1.2-1.4 at N = 4) it reaches a
+point with 'thin' on both sides: there the two runs mostly part inside a snap they share, whose
+dynamics decides the outcome (``parting``).  The result says so and the bisection's D* stands.
 """
 from __future__ import annotations
 
@@ -66,6 +72,9 @@ class DirectResult:
     bisection_err: float = math.nan
     difference: Optional[float] = None  # dstar - bisection_dstar
     attempts: List[dict] = field(default_factory=list)  # per start: its dip, the solution, why it was left
+    # where the bracket's two runs part (see _parting): the events they share, the last of them, and
+    # how far apart (in units of t) their first stable states after it lie
+    parting: Optional[dict] = None
     wall_s: float = 0.0
     note: str = ""
 
@@ -115,6 +124,30 @@ def _window(a: list, b: list, shared_tol: float) -> tuple:
     return start, max(ends) if ends else math.inf
 
 
+def _parting(a: "_Recorded", b: "_Recorded", shift: np.ndarray, t: float) -> dict:
+    """Where the two bracket runs part: the events they share (of one kind, within SHARED[0] in
+    strain), the last of them, and the largest difference of their first stable states after it,
+    in coordinates relative to the clamp lines and units of t (None where a run has none).  Where
+    the runs part along the static path, the states after their last shared event (a step-off that
+    continued) differ by 0.0006-0.002 t at N = 2 and 4, 0.07-0.12 t at N = 62; where they share a
+    snap whose dynamics sends them to different states, by 0.37-1.15 t (the near-equal N = 4 pairs,
+    benchmarks/direct/README.md)."""
+    shared = 0
+    while shared < min(len(a.events), len(b.events)) and a.events[shared][0] == b.events[shared][0] \
+            and abs(a.events[shared][1] - b.events[shared][1]) <= SHARED[0] * abs(b.events[shared][1]):
+        shared += 1
+    out = dict(shared=shared, last=a.events[shared - 1][0] if shared else None,
+               eps_lo=a.events[shared - 1][1] if shared else None, eps_hi=b.events[shared - 1][1] if shared else None,
+               separation=None)
+    if shared:
+        after = []
+        for run, D, e in ((a, a.scene.D, out["eps_lo"]), (b, b.scene.D, out["eps_hi"])):
+            after.append(next((q - D * shift for eps, q, _ in run.states if eps > e), None))
+        if after[0] is not None and after[1] is not None:
+            out["separation"] = float(np.max(np.abs(after[0] - after[1])) / t)
+    return out
+
+
 def _dips(states: list, lo: float, hi: float, D: float) -> list:
     """Interior local minima of the smallest eigenvalue in (lo, hi) of a run at D: (lam, eps, q, D)."""
     out = []
@@ -143,23 +176,34 @@ class BranchPoint:
         self.check_strain = run.num.check_strain
         self.hK = 1e-4 * t  # K phi by central differences of the forces along phi
         self.he = 1e-6  # df/deps by central differences in the strain
-        self.steps = np.concatenate([np.full(self.n, 1e-6 * t), np.full(self.n, 1e-4), [1e-6], [1e-6 * t]])
+        self.steps = {2 * self.n: 1e-6, 2 * self.n + 1: 1e-6 * t}  # the strain's and D's difference steps
+        self.hessians = 0
+        self.floored = False  # the last solve accepted forces at their round-off
 
     def _forces(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
         self.ff.set_distance(D)  # (the copies of the Hessian follow the force field's D)
         self.ff.set_strain(eps)
         return self.ff.forces(qr + D * self.shift)
 
-    def residual(self, z: np.ndarray) -> np.ndarray:
-        """The four equations, each in units of its tolerance: forces / force_tol, K phi in force_tol
-        per t, the norm to 1e-6, phi . df/deps in force_tol per check_strain."""
-        n, t = self.n, self.scene.t
+    def _parts(self, z: np.ndarray) -> tuple:
+        """The forces f, K phi (central differences along phi) and df/deps at z's state."""
+        n = self.n
         qr, phi, eps, D = z[:n], z[n:2 * n], z[2 * n], z[2 * n + 1]
         f = self._forces(qr, eps, D)
         kphi = -(self._forces(qr + self.hK * phi, eps, D) - self._forces(qr - self.hK * phi, eps, D)) / (2.0 * self.hK)
         fe = (self._forces(qr, eps + self.he, D) - self._forces(qr, eps - self.he, D)) / (2.0 * self.he)
+        return f, kphi, fe
+
+    def _scaled(self, z: np.ndarray, f: np.ndarray, kphi: np.ndarray, fe: np.ndarray) -> np.ndarray:
+        n, t = self.n, self.scene.t
+        phi = z[n:2 * n]
         return np.concatenate([f / self.ftol, kphi * t / self.ftol, [1e6 * (phi @ phi - 1.0)],
                                [phi @ fe * self.check_strain / self.ftol_max]])
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """The four equations, each in units of its tolerance: forces / force_tol, K phi in force_tol
+        per t, the norm to 1e-6, phi . df/deps in force_tol per check_strain."""
+        return self._scaled(z, *self._parts(z))
 
     def start(self, eps: float, q: np.ndarray, D: float) -> np.ndarray:
         """z at a state q (absolute coordinates) of a run at D, phi its softest mode."""
@@ -167,37 +211,83 @@ class BranchPoint:
         _, phi = self.run.solver.stiffness(q).softest()
         return np.concatenate([q - D * self.shift, phi, [eps, D]])
 
+    def _hessian(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
+        self._forces(qr, eps, D)  # (the clamp lines at D and eps)
+        self.hessians += 1
+        return self.ff.hessian(qr + D * self.shift, self.run.s.h)
+
+    def jacobian(self, z: np.ndarray, fe: np.ndarray) -> np.ndarray:
+        """The residual's Jacobian from its blocks: d f / dq = -K and d(K phi) / dphi = K (LAMMPS's
+        Hessian at q), d(K phi) / dq = the Hessian's derivative along phi (central differences of
+        two Hessians, step hK), the row of phi . df/deps in q from d(K phi) / deps (K is symmetric),
+        and the columns of eps and D by central differences of the whole residual.  Three Hessians
+        and twenty force calls, against 10 (2n + 2) force calls for every column by differences."""
+        n, t = self.n, self.scene.t
+        qr, phi, eps, D = z[:n], z[n:2 * n], z[2 * n], z[2 * n + 1]
+        m = 2 * n + 2
+        J = np.zeros((m, m))
+        for k in self.steps:  # the strain and D
+            dz = np.zeros_like(z)
+            dz[k] = self.steps[k]
+            J[:, k] = (self.residual(z + dz) - self.residual(z - dz)) / (2.0 * self.steps[k])
+        K = self._hessian(qr, eps, D)
+        dK = (self._hessian(qr + self.hK * phi, eps, D) - self._hessian(qr - self.hK * phi, eps, D)) / (2.0 * self.hK)
+        sf, sk, sl = 1.0 / self.ftol, t / self.ftol, self.check_strain / self.ftol_max
+        J[:n, :n] = -K * sf[:, None]
+        J[n:2 * n, :n] = dK * sk[:, None]
+        J[n:2 * n, n:2 * n] = K * sk[:, None]
+        J[2 * n, n:2 * n] = 2e6 * phi
+        dkphi_deps = J[n:2 * n, 2 * n] / sk  # d(K phi) / deps, unscaled
+        J[2 * n + 1, :n] = -dkphi_deps * sl  # phi . d(df/deps)/dq = -phi . dK/deps
+        J[2 * n + 1, n:2 * n] = fe * sl
+        return J
+
+    def at_rest(self, z: np.ndarray, f: np.ndarray) -> bool:
+        """Every force below the Newton tolerance, or (above it, as at N >= 256, where LAMMPS's
+        forces reach their round-off first) within FLOOR x its round-off, as the continuation
+        accepts an equilibrium."""
+        from ..engine.continuation import FLOOR
+
+        worst = float(np.max(np.abs(f) / self.ftol))
+        if worst < 1.0:
+            return True
+        if worst > 1e4:
+            return False
+        n = self.n
+        qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
+        self._forces(qr, eps, D)
+        if np.all(np.abs(f) < FLOOR * self.run.solver.round_off(qr + D * self.shift)):
+            self.floored = True
+            return True
+        return False
+
     def solve(self, z: np.ndarray) -> tuple:
         """Gauss-Newton from z: (z, converged, iterations, the last residual's largest term)."""
         from ..engine.forcefield import OutsideBox
 
         n = self.n
         last_D = math.inf
+        worst = math.inf
+        self.floored = False
         for it in range(ITERATIONS):
             try:
-                g = self.residual(z)
+                f, kphi, fe = self._parts(z)
+                g = self._scaled(z, f, kphi, fe)
+                worst = float(np.max(np.abs(g[:n])))
+                moved = abs(z[2 * n + 1] - last_D)
+                # converged: in equilibrium, and D settled to 1e-10 of the pair's size
+                if moved < 1e-10 * (self.scene.t + self.scene.T) and self.at_rest(z, f):
+                    return z, True, it, float(np.max(np.abs(g)))
+                J = self.jacobian(z, fe)
             except (OutsideBox, ParameterError):  # a bead outside the box, or D where the beams overlap
-                return z, False, it, math.inf
-            worst = float(np.max(np.abs(g[:n])))
-            moved = abs(z[2 * n + 1] - last_D)
-            # converged: in equilibrium, and D settled to 1e-10 of the pair's size
-            if worst < 1.0 and moved < 1e-10 * (self.scene.t + self.scene.T):
-                return z, True, it, float(np.max(np.abs(g)))
-            J = np.empty((len(g), len(z)))
-            try:
-                for k in range(len(z)):
-                    dz = np.zeros_like(z)
-                    dz[k] = self.steps[k]
-                    J[:, k] = (self.residual(z + dz) - self.residual(z - dz)) / (2.0 * self.steps[k])
-            except (OutsideBox, ParameterError):
-                return z, False, it, math.inf
+                return z, False, it, worst
             last_D = z[2 * n + 1]
             # (a complete orthogonal factorisation: the least-squares step of least norm, several
             # times faster than the SVD's at n in the thousands, and the same D)
             z = z + scipy.linalg.lstsq(J, -g, lapack_driver="gelsy")[0]
             if not np.all(np.isfinite(z)):
-                return z, False, it + 1, math.inf
-        return z, False, ITERATIONS, math.inf
+                return z, False, it + 1, worst
+        return z, False, ITERATIONS, worst
 
     def smallest(self, z: np.ndarray) -> tuple:
         """The two smallest eigenvalues of LAMMPS's Hessian at z's state."""
@@ -255,6 +345,8 @@ def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> Direc
     if (a.outcome, b.outcome) != ("thick", "thin"):
         result.note = f"the bracket's runs gave {a.outcome} and {b.outcome} again, not thick and thin"
         return result
+    system = BranchPoint(a.run)
+    result.parting = _parting(a, b, system.shift, pair.t)
     found, windows = {}, []
     low_a, low_b = a.lowest(), b.lowest()
     for tol_ in SHARED:
@@ -264,16 +356,16 @@ def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> Direc
             found[(dip[3], dip[1])] = dip
     dips = sorted(found.values(), key=lambda d: d[0])[:CANDIDATES]
     if not dips:
-        result.note = f"no dip of the smallest eigenvalue in eps {' or '.join(windows)}, where the runs part"
+        result.note = f"no dip of the smallest eigenvalue in eps {' or '.join(windows)}, where the runs part" \
+            + _parting_note(result.parting)
         return result
-    system = BranchPoint(a.run)
     for lam, eps, q, D0 in dips:
         attempt = dict(start_D=D0, start_eps=eps, start_lam=lam)
         say(f"direct: from the dip at eps = {eps:.6g} (lambda = {lam:.2e}) of D = {D0:.7g}")
         z, ok, its, worst = system.solve(system.start(eps, q, D0))
         n = system.n
         Dc, ec = float(z[2 * n + 1]), float(z[2 * n])
-        attempt.update(converged=ok, iterations=its, D=Dc, eps=ec, residual=worst)
+        attempt.update(converged=ok, iterations=its, D=Dc, eps=ec, residual=worst, floored=system.floored)
         result.attempts.append(attempt)
         if not ok:
             attempt["left"] = "Gauss-Newton did not converge"
@@ -297,5 +389,14 @@ def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> Direc
             return result
         attempt["left"] = f"{below.outcome} at D - delta and {above.outcome} at D + delta, not thick and thin"
         result.status = "not-confirmed"
-    result.note = "; ".join(a_.get("left", "") for a_ in result.attempts)
+    result.note = "; ".join(a_.get("left", "") for a_ in result.attempts) + _parting_note(result.parting)
     return result
+
+
+def _parting_note(parting: dict) -> str:
+    """Where the runs part in a snap, said (the switch then lies in the snap's dynamics)."""
+    if parting["last"] != "snap" or parting["separation"] is None:
+        return ""
+    return (f"; the bracket's runs share {parting['shared']} events, the last a snap at eps = {parting['eps_lo']:.6g}, "
+            f"and their first stable states after it lie {parting['separation']:.2g} t apart: they part in the snap's "
+            "dynamics, where no bifurcation point of the static path decides the outcome")

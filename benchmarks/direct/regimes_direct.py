@@ -25,7 +25,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 FIELDS = ["N", "t", "T", "ratio", "bisect_dstar", "bisect_err", "bisect_status", "bisect_wall_s", "direct_status",
           "direct_dstar", "direct_eps", "delta", "direct_minus_bisect", "within_bisect_err", "ref_dstar", "ref_err",
-          "direct_minus_ref", "within_ref_err", "direct_wall_s", "note"]
+          "direct_minus_ref", "within_ref_err", "direct_wall_s", "parting_last", "parting_separation", "note"]
 
 
 def pairs(Ns, extra):
@@ -61,16 +61,24 @@ def one(N, t, T, ref, ref_err, workers, res=None):
     from beadchain.search.dstar import Pair, find_dstar
 
     pair = Pair(t, T, N)
+    before = os.environ.get("BEADCHAIN_CACHE")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["BEADCHAIN_CACHE"] = tmp
-        with disk_cache(True):
-            if res is None:
-                t0 = time.perf_counter()
-                res = find_dstar(pair, workers=workers, cache=Path(tmp) / "runs.jsonl")
-                wall = time.perf_counter() - t0
+        try:
+            with disk_cache(True):
+                if res is None:
+                    t0 = time.perf_counter()
+                    res = find_dstar(pair, workers=workers, cache=Path(tmp) / "runs.jsonl")
+                    wall = time.perf_counter() - t0
+                else:
+                    wall = res.wall_s
+                d = find_dstar_direct(pair, res)
+        finally:  # (the caller's cache folder, or none, again)
+            if before is None:
+                os.environ.pop("BEADCHAIN_CACHE", None)
             else:
-                wall = res.wall_s
-            d = find_dstar_direct(pair, res)
+                os.environ["BEADCHAIN_CACHE"] = before
+    parting = d.parting or {}
     row = dict(N=N, t=t, T=T, ratio=round(T / t, 4), bisect_dstar=res.dstar, bisect_err=res.err,
                bisect_status=res.status, bisect_wall_s=round(wall, 2), direct_status=d.status, direct_dstar=d.dstar,
                direct_eps=d.eps, delta=d.delta, direct_minus_bisect=d.difference,
@@ -78,7 +86,8 @@ def one(N, t, T, ref, ref_err, workers, res=None):
                ref_dstar=ref, ref_err=ref_err,
                direct_minus_ref=None if d.dstar is None or ref != ref else d.dstar - ref,
                within_ref_err=None if d.dstar is None or ref != ref else abs(d.dstar - ref) <= ref_err + d.delta,
-               direct_wall_s=round(d.wall_s, 2), note=d.note if d.status != "confirmed" else "")
+               direct_wall_s=round(d.wall_s, 2), parting_last=parting.get("last"),
+               parting_separation=parting.get("separation"), note=d.note if d.status != "confirmed" else "")
     return row
 
 
@@ -90,9 +99,13 @@ def report(rows, out: Path, source=None):
             f"the sweep's), {os.cpu_count()} cores.")
     lines = [head, "",
              "| N | t | T | T/t | bisection D* (err) | direct | D_c | D_c - D* | within err | D_c - dynamic ref (err) | "
-             "bisection s | direct s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "runs part after (states apart, t) | bisection s | direct s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     def fmt(r, k, spec):
-        return "" if r[k] in (None, "") else format(float(r[k]), spec)
+        return "" if r.get(k) in (None, "") else format(float(r[k]), spec)
+
+    def parted(r):  # the last event the bracket's runs share, and how far apart their states are after it
+        last = r.get("parting_last") or ""
+        return f"{last} ({fmt(r, 'parting_separation', '.2g')})" if last else ""
 
     for r in rows:
         f = lambda k, spec, r=r: fmt(r, k, spec)  # noqa: E731
@@ -100,13 +113,15 @@ def report(rows, out: Path, source=None):
         lines.append(f"| {r['N']} | {float(r['t']):g} | {float(r['T']):g} | {float(r['ratio']):g} | "
                      f"{float(r['bisect_dstar']):.7f} ({float(r['bisect_err']):.1e}) | {r['direct_status']} | "
                      f"{f('direct_dstar', '.9f')} | {f('direct_minus_bisect', '+.2e')} | {r['within_bisect_err'] or ''} | "
-                     f"{ref} | {float(r['bisect_wall_s']):.1f} | {float(r['direct_wall_s']):.1f} |")
+                     f"{ref} | {parted(r)} | {float(r['bisect_wall_s']):.1f} | {float(r['direct_wall_s']):.1f} |")
     within = sum(1 for r in conf if str(r["within_bisect_err"]) == "True")
     within_ref = sum(1 for r in conf if str(r["within_ref_err"]) == "True")
     with_ref = sum(1 for r in conf if str(r["within_ref_err"]) in ("True", "False"))
     refs = f", within the dynamic reference's err + delta in {within_ref} of {with_ref}" if with_ref else ""
     lines += ["", f"Confirmed at {len(conf)} of {len(rows)} pairs (thick at D_c - delta, thin at D_c + delta, delta = 1% of "
-                  f"the bracket); of those, D_c within the bisection's err in {within}{refs}."]
+                  f"the bracket); of those, D_c within the bisection's err in {within}{refs}. 'Runs part after': the "
+                  "last event the bracket's two runs share (a step-off that continued, or a snap) and the largest "
+                  "difference of their first stable states after it, in units of t."]
     for r in rows:
         if r["direct_status"] != "confirmed":
             lines.append(f"- N = {r['N']} ({float(r['t']):g}, {float(r['T']):g}): {r['direct_status']}: {r['note']}")
