@@ -55,7 +55,7 @@ def test_the_direct_solve_finds_where_the_outcome_switches_to_a_tenth_of_its_own
 def test_at_a_near_equal_pair_the_bracket_runs_part_in_a_shared_snap(tmp_path):
     """N = 4 (0.025, 0.03), T/t = 1.2: the two runs of the final bracket share their events up to
     and including a snap, and that snap's dynamics leaves them in states more than 0.25 t apart
-    (measured: 0.40 t, where runs parting along the static path differ by 0.002 t): the switch lies
+    (measured: 0.89 t, where runs parting along the static path differ by 0.002 t): the switch lies
     in the snap's dynamics, and the result says so."""
     pair = bc.Pair(0.025, 0.03, 4)
     res = bc.find_dstar(pair, verify=False, cache=tmp_path / "runs.jsonl")

@@ -129,9 +129,9 @@ def _parting(a: "_Recorded", b: "_Recorded", shift: np.ndarray, t: float) -> dic
     strain), the last of them, and the largest difference of their first stable states after it,
     in coordinates relative to the clamp lines and units of t (None where a run has none).  Where
     the runs part along the static path, the states after their last shared event (a step-off that
-    continued) differ by 0.0006-0.002 t at N = 2 and 4, 0.07-0.12 t at N = 62; where they share a
-    snap whose dynamics sends them to different states, by 0.37-1.15 t (the near-equal N = 4 pairs,
-    benchmarks/direct/README.md)."""
+    continued) differ by 0.0004-0.006 t at N = 2 and 4, 0.004-0.22 t at N = 62; where they share a
+    snap whose dynamics sends them to different states, by 0.90-1.12 t (the near-equal N = 4 pairs;
+    benchmarks/direct/regimes_direct.md and paper/regimes_direct.md)."""
     shared = 0
     while shared < min(len(a.events), len(b.events)) and a.events[shared][0] == b.events[shared][0] \
             and abs(a.events[shared][1] - b.events[shared][1]) <= SHARED[0] * abs(b.events[shared][1]):
