@@ -112,13 +112,20 @@ class _Recorded:
         self._tmp.cleanup()
 
 
-def _window(a: list, b: list, shared_tol: float) -> tuple:
-    """The strains between the last event two runs share (the same kind within ``shared_tol`` in
-    strain, relative) and the later of the first events where they part."""
+def _shared(a: list, b: list, shared_tol: float) -> int:
+    """How many events, from the first, two runs share: the same kind within ``shared_tol`` in
+    strain (relative)."""
     shared = 0
     while shared < min(len(a), len(b)) and a[shared][0] == b[shared][0] \
             and abs(a[shared][1] - b[shared][1]) <= shared_tol * abs(b[shared][1]):
         shared += 1
+    return shared
+
+
+def _window(a: list, b: list, shared_tol: float) -> tuple:
+    """The strains between the last event two runs share (the same kind within ``shared_tol`` in
+    strain, relative) and the later of the first events where they part."""
+    shared = _shared(a, b, shared_tol)
     start = a[shared - 1][1] if shared else 0.0
     ends = [r[shared][1] for r in (a, b) if len(r) > shared]
     return start, max(ends) if ends else math.inf
@@ -132,10 +139,7 @@ def _parting(a: "_Recorded", b: "_Recorded", shift: np.ndarray, t: float) -> dic
     continued) differ by 0.0004-0.006 t at N = 2 and 4, 0.004-0.22 t at N = 62; where they share a
     snap whose dynamics sends them to different states, by 0.90-1.12 t (the near-equal N = 4 pairs;
     benchmarks/direct/regimes_direct.md and paper/regimes_direct.md)."""
-    shared = 0
-    while shared < min(len(a.events), len(b.events)) and a.events[shared][0] == b.events[shared][0] \
-            and abs(a.events[shared][1] - b.events[shared][1]) <= SHARED[0] * abs(b.events[shared][1]):
-        shared += 1
+    shared = _shared(a.events, b.events, SHARED[0])
     out = dict(shared=shared, last=a.events[shared - 1][0] if shared else None,
                eps_lo=a.events[shared - 1][1] if shared else None, eps_hi=b.events[shared - 1][1] if shared else None,
                separation=None)
@@ -273,11 +277,11 @@ class BranchPoint:
             try:
                 f, kphi, fe = self._parts(z)
                 g = self._scaled(z, f, kphi, fe)
-                worst = float(np.max(np.abs(g[:n])))
+                worst = float(np.max(np.abs(g)))
                 moved = abs(z[2 * n + 1] - last_D)
                 # converged: in equilibrium, and D settled to 1e-10 of the pair's size
                 if moved < 1e-10 * (self.scene.t + self.scene.T) and self.at_rest(z, f):
-                    return z, True, it, float(np.max(np.abs(g)))
+                    return z, True, it, worst
                 J = self.jacobian(z, fe)
             except (OutsideBox, ParameterError):  # a bead outside the box, or D where the beams overlap
                 return z, False, it, worst
@@ -362,10 +366,12 @@ def _solve(pair, p, lo, hi, width, delta, say, result, runs, bisection) -> Direc
     for lam, eps, q, D0 in dips:
         attempt = dict(start_D=D0, start_eps=eps, start_lam=lam)
         say(f"direct: from the dip at eps = {eps:.6g} (lambda = {lam:.2e}) of D = {D0:.7g}")
+        hessians = system.hessians
         z, ok, its, worst = system.solve(system.start(eps, q, D0))
         n = system.n
         Dc, ec = float(z[2 * n + 1]), float(z[2 * n])
-        attempt.update(converged=ok, iterations=its, D=Dc, eps=ec, residual=worst, floored=system.floored)
+        attempt.update(converged=ok, iterations=its, D=Dc, eps=ec, residual=worst, floored=system.floored,
+                       hessians=system.hessians - hessians)
         result.attempts.append(attempt)
         if not ok:
             attempt["left"] = "Gauss-Newton did not converge"
