@@ -184,9 +184,13 @@ class BranchPoint:
         self.hessians = 0
         self.floored = False  # the last solve accepted forces at their round-off
 
-    def _forces(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
-        self.ff.set_distance(D)  # (the copies of the Hessian follow the force field's D)
+    def _at(self, eps: float, D: float):
+        """The clamp lines at D and strain eps (the copies of the Hessian follow the force field's D)."""
+        self.ff.set_distance(D)
         self.ff.set_strain(eps)
+
+    def _forces(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
+        self._at(eps, D)
         return self.ff.forces(qr + D * self.shift)
 
     def _parts(self, z: np.ndarray) -> tuple:
@@ -211,12 +215,12 @@ class BranchPoint:
 
     def start(self, eps: float, q: np.ndarray, D: float) -> np.ndarray:
         """z at a state q (absolute coordinates) of a run at D, phi its softest mode."""
-        self._forces(q - D * self.shift, eps, D)  # (the clamp lines at D and eps)
+        self._at(eps, D)
         _, phi = self.run.solver.stiffness(q).softest()
         return np.concatenate([q - D * self.shift, phi, [eps, D]])
 
     def _hessian(self, qr: np.ndarray, eps: float, D: float) -> np.ndarray:
-        self._forces(qr, eps, D)  # (the clamp lines at D and eps)
+        self._at(eps, D)
         self.hessians += 1
         return self.ff.hessian(qr + D * self.shift, self.run.s.h)
 
@@ -259,7 +263,7 @@ class BranchPoint:
             return False
         n = self.n
         qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
-        self._forces(qr, eps, D)
+        self._at(eps, D)
         if np.all(np.abs(f) < FLOOR * self.run.solver.round_off(qr + D * self.shift)):
             self.floored = True
             return True
@@ -297,7 +301,7 @@ class BranchPoint:
         """The two smallest eigenvalues of LAMMPS's Hessian at z's state."""
         n = self.n
         qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
-        self._forces(qr, eps, D)
+        self._at(eps, D)
         w, _ = self.run.solver.stiffness(qr + D * self.shift).eigenpairs(2)
         return float(w[0]), float(w[1])
 
