@@ -25,20 +25,14 @@ CASES = ["2,0.02,0.04", "2,0.06,0.08", "4,0.02,0.04", "4,0.025,0.03", "16,0.02,0
          "62,0.02,0.03", "62,0.02,0.1", "128,0.02,0.06,0.1222358,0.1224036"]  # (N = 16, 128: D* -+ err of the sweep)
 
 ONE = r"""
-import csv, json, sys, time
-from dataclasses import asdict
+import json, sys, time
+sys.path.insert(0, sys.argv[3])  # (brackets.py of this folder; beadchain from the revision's tree)
 import beadchain as bc
 from beadchain.search.direct import find_dstar_direct
-from beadchain.search.dstar import DstarResult
+from brackets import from_sweep, given
 case, sweep = sys.argv[1].split(","), sys.argv[2]
 N, t, T = int(case[0]), float(case[1]), float(case[2])
-if len(case) == 5:
-    lo, hi, prot = float(case[3]), float(case[4]), asdict(bc.Protocol(protocol="quasistatic"))
-else:
-    r = [r for r in csv.DictReader(open(sweep)) if (int(r["N"]), float(r["t"]), float(r["T"])) == (N, t, T)][0]
-    lo, hi, prot = float(r["lo"]), float(r["hi"]), json.loads(r["final_protocol"])
-res = DstarResult(t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo), err_note="given bracket",
-                  lo_run={}, hi_run={}, protocol=prot)
+res = given(N, t, T, float(case[3]), float(case[4])) if len(case) == 5 else from_sweep(sweep)[(N, t, T)]
 t0 = time.perf_counter()
 d = find_dstar_direct(bc.Pair(t, T, N), res)
 print(json.dumps(dict(status=d.status, dstar=d.dstar, wall_s=time.perf_counter() - t0,
@@ -48,7 +42,7 @@ print(json.dumps(dict(status=d.status, dstar=d.dstar, wall_s=time.perf_counter()
 
 def solve(tree: Path, case: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", BEADCHAIN_NO_DISK_CACHE="1")
-    out = subprocess.run([sys.executable, "-c", ONE, case, str(SWEEP)], env=env, capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-c", ONE, case, str(SWEEP), str(HERE)], env=env, capture_output=True, text=True,
                          check=True, cwd=tempfile.gettempdir())
     return json.loads(out.stdout.strip().splitlines()[-1])
 

@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -27,7 +26,7 @@ def main():
     ap.add_argument("--out", default=str(HERE))
     args = ap.parse_args()
     import beadchain as bc
-    from beadchain.search.dstar import DstarResult
+    from brackets import given
 
     out = Path(args.out)
     log = out / "nconv_direct.jsonl"
@@ -35,8 +34,7 @@ def main():
         N, t, T, lo, hi = case.split(",")
         N, t, T, lo, hi = int(N), float(t), float(T), float(lo), float(hi)
         pair = bc.Pair(t, T, N)
-        res = DstarResult(t=t, T=T, N=N, dstar=0.5 * (lo + hi), lo=lo, hi=hi, err=0.5 * (hi - lo), err_note="given bracket",
-                          lo_run={}, hi_run={}, protocol=asdict(bc.Protocol(protocol="quasistatic")))
+        res = given(N, t, T, lo, hi)
         t0 = time.perf_counter()
         d = bc.find_dstar_direct(pair, res, progress=lambda m: print(m, flush=True))
         row = dict(N=N, t=t, T=T, lo=lo, hi=hi, wall_s=round(time.perf_counter() - t0, 1), cores=os.cpu_count(),

@@ -13,7 +13,6 @@ Writes regimes_direct.csv and regimes_direct.md; resumes from the csv. ``--from-
 pairs and their committed brackets, D* and err from a sweep's CSV instead (no new bisection; the
 bisection columns are the sweep's, with its wall time), and has no dynamic references.
 """
-import json
 import argparse
 import csv
 import os
@@ -41,18 +40,9 @@ def pairs(Ns, extra):
 
 def from_sweep(path):
     """(N, t, T, ref, ref_err, its DstarResult) of every finished row of a sweep's CSV."""
-    from beadchain.search.dstar import DstarResult
+    from brackets import from_sweep as results
 
-    out = []
-    for r in csv.DictReader(open(path)):
-        if r["status"] != "ok" or not r["lo"]:
-            continue
-        N, t, T = int(r["N"]), float(r["t"]), float(r["T"])
-        res = DstarResult(t=t, T=T, N=N, dstar=float(r["dstar"]), lo=float(r["lo"]), hi=float(r["hi"]),
-                          err=float(r["err"]), err_note="", lo_run={}, hi_run={},
-                          protocol=json.loads(r["final_protocol"]), wall_s=float(r["wall_s"]))
-        out.append((N, t, T, float("nan"), float("nan"), res))
-    return out
+    return [(N, t, T, float("nan"), float("nan"), res) for (N, t, T), res in results(path).items()]
 
 
 def one(N, t, T, ref, ref_err, workers, res=None):
