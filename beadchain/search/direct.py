@@ -252,19 +252,14 @@ class BranchPoint:
 
     def at_rest(self, z: np.ndarray, f: np.ndarray) -> bool:
         """Every force below the Newton tolerance, or (above it, as at N >= 256, where LAMMPS's
-        forces reach their round-off first) within FLOOR x its round-off, as the continuation
-        accepts an equilibrium."""
-        from ..engine.continuation import FLOOR
-
-        worst = float(np.max(np.abs(f) / self.ftol))
-        if worst < 1.0:
+        forces reach their round-off first) within FLOOR x its round-off: the continuation's own
+        test (:meth:`Solver._at_round_off`)."""
+        if np.all(np.abs(f) < self.ftol):
             return True
-        if worst > 1e4:
-            return False
         n = self.n
         qr, eps, D = z[:n], z[2 * n], z[2 * n + 1]
         self._at(eps, D)
-        if np.all(np.abs(f) < FLOOR * self.run.solver.round_off(qr + D * self.shift)):
+        if self.run.solver._at_round_off(qr + D * self.shift, f):
             self.floored = True
             return True
         return False
