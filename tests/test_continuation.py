@@ -508,6 +508,37 @@ def test_the_glides_implicit_steps_converge_at_their_order_to_the_damped_motion(
             run.close()
 
 
+def test_a_glide_stage_below_the_round_off_of_the_forces_is_solved_at_that_round_off():
+    """Where the Newton tolerance lies below what LAMMPS's forces resolve (at N = 512 with the
+    default force_tol every stage's residual stalls near 126x that tolerance, and no snap there
+    could glide), a stage of the glide is solved once its residual is within FLOOR x the forces'
+    round-off, counted in ``floored``: here at N = 4 with force_tol 1e-12 (the round-off is about
+    1e-3 of the default tolerance), one TR-BDF2 step lands where the same step solved to
+    force_tol 1e-9 lands, within 1e-6 of the step's displacement."""
+    t, T, N = 0.02, 0.025, 4
+    ends = {}
+    for tol in (1e-9, 1e-12):
+        scene = bc.Scene(t, T, N, 1.0, protocol=bc.Protocol(protocol="quasistatic", force_tol=tol))
+        with tempfile.TemporaryDirectory() as tmp:
+            run = ContinuationRun(scene, Path(tmp), resolve(scene))
+            try:
+                eps = 0.5 * theory.buckling_strain(t, N)
+                run.ff.set_strain(eps)
+                xs = run.ff.q_straight(eps)
+                K = run.ff.hessian(xs, run.s.h)
+                w, U = np.linalg.eigh(K)
+                d0 = 1e-3 * t * U[:, 0] / np.max(np.abs(U[:, 0]))
+                period = 2.0 * math.pi * math.sqrt(run.mass[0] / w[0])
+                run._glide_K, run._glide_A = None, {}
+                out = run._trbdf2(xs + d0, np.zeros_like(xs), period / 40.0)
+                assert out is not None, tol
+                ends[tol] = (out[0], run.solver.floored, np.max(np.abs(out[0] - xs - d0)))
+            finally:
+                run.close()
+    assert ends[1e-9][1] == 0 and ends[1e-12][1] > 0  # the round-off path, and only below it
+    assert np.max(np.abs(ends[1e-12][0] - ends[1e-9][0])) < 1e-6 * ends[1e-9][2]
+
+
 @pytest.mark.parametrize("N,t,T,D,fewer", [
     (4, 0.02, 0.025, 0.053005, 0.2),
     pytest.param(16, 0.02, 0.06, 0.1182558, 0.2, marks=pytest.mark.slow),

@@ -1226,14 +1226,15 @@ class ContinuationRun:
         to a barely unstable equilibrium, or passing the ghost of a fold) or a ring-down takes up to
         millions of MD steps.  Implicit steps are stable at any length, and damp the stiff modes
         instead of resolving them.  They are TR-BDF2 steps (:meth:`_trbdf2`, second order; backward
-        Euler with ``glide_order`` 1), whose stages solve by Newton's method with (M + c K) (a banded
-        factorisation; the Hessian K kept while the iterations converge, else taken afresh), to the
-        Newton tolerance in force.  Each step of h is taken once whole and once as two halves: their
-        difference / (2^order - 1) (the local error, free of the stiff modes, which both damp) must
-        stay below GLIDE_RTOL (scaled with check_strain) of the step's displacement, the two halves'
-        result is kept, and h adapts.  The glide ends once the steps this asks for are shorter than
-        GLIDE_MIN of a period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion
-        is too fast: the dynamics goes on from there, with the glide's velocities), at tau_max, after
+        Euler with ``glide_order`` 1), whose stages solve by Newton's method with (M + c K) (a
+        banded factorisation; the Hessian K kept while the iterations converge, else taken afresh),
+        to the Newton tolerance in force (or, where they stall, to FLOOR x the forces' round-off).
+        Each step of h is taken once whole and once as two halves: their difference / (2^order - 1)
+        (the local error, free of the stiff modes, which both damp) must stay below GLIDE_RTOL
+        (scaled with check_strain) of the step's displacement, the two halves' result is kept, and
+        h adapts.  The glide ends once the steps this asks for are shorter than GLIDE_MIN of a
+        period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion is too fast:
+        the dynamics goes on from there, with the glide's velocities), at tau_max, after
         GLIDE_STEPS steps, or where a step cannot be solved.  Its error along a creep is a shift in
         time, which at fixed strain changes nothing; across it, the stable modes decay."""
         if not self.gliding:
@@ -1314,7 +1315,8 @@ class ContinuationRun:
         """The implicit stage y = b + d F(y): q = bq + d v, v = bv + d (M^-1 f(q) - gamma v), that is
         M (q - p) / c = f(q) with p = bq + d bv / (1 + gamma d) and c = d^2 / (1 + gamma d).  Newton's
         method from p with (M + c K), the glide's Hessian K kept while the iterations converge, once
-        more with a fresh one where they do not: q, or None where neither converges."""
+        more with a fresh one where they do not, to the Newton tolerance, or to FLOOR x the forces'
+        round-off where they stall (Solver._at_round_off): q, or None where neither converges."""
         g = self.s.gamma
         c = d * d / (1.0 + g * d)
         pred = bq + d * bv / (1.0 + g * d)
@@ -1339,6 +1341,12 @@ class ContinuationRun:
                 last = res
                 x = x + c * A.solve(r)
                 self.solver.newton += 1
+            else:
+                r = self.ff.forces(x) - self.mass * (x - pred) / c
+            # stalled: solved where the residual is at the forces' round-off (as every stage is at
+            # N >= 512, where it is 100x the Newton tolerance)
+            if self.solver._at_round_off(x, r):
+                return x
         return None
 
     def _glide_moving(self, q: np.ndarray, v: np.ndarray, eps: float, tau_max: float):
