@@ -97,6 +97,19 @@ def test_slow_from_shares_keys_where_one_rate_runs_throughout_and_never_splits_t
     assert approach.key(b) == approach.key(c)
 
 
+def test_the_wall_time_budget_is_not_in_the_keys(tmp_path):
+    # a budget: a run ends within it with the result any budget gives, or raises and is not kept,
+    # so a search rerun with a larger --wall-limit after one ran out finds the runs it finished
+    for protocol in ("quasistatic", "dynamic"):
+        a = bc.Scene(0.026, 0.072, 4, 0.12, protocol=bc.Protocol(protocol=protocol))
+        b = a.with_protocol(wall_limit=7200.0)
+        assert RunCache.key(a) == RunCache.key(b) and approach.key(a) == approach.key(b)
+        assert RunCache.key(a) != RunCache.key(a.with_protocol(force_tol=1e-8, check_strain=1e-5))
+        store = RunCache(tmp_path / f"{protocol}.jsonl")
+        store.put(b, dict(outcome="thick", eps_contact=0.01, eps_snap=0.02, wall_s=1.0, steps=1))
+        assert store.get(a)["outcome"] == "thick"
+
+
 def test_a_checkout_in_front_of_the_installed_package_reads_its_own_templates_and_data(tmp_path):
     # a copy of the source tree on PYTHONPATH shadows the installed package: its code must not
     # render the installed templates (nor read the installed data), or code and templates mismatch

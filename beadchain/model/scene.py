@@ -315,8 +315,13 @@ class Scene:
         of saved runs and approach paths: an imperfection that puts no force on any node (N = 2;
         the input is the same for every value), so a check of the imperfection at N = 2 is the
         run itself, not a run of its own; a ``slow_from`` where one rate runs throughout; and a
-        ``coast_rate_factor`` of the quasi-static protocol."""
+        ``coast_rate_factor`` of the quasi-static protocol; and the default ``wall_limit`` (a
+        budget only: a run either ends within it, with the result it has under any other, or
+        raises), so that a search rerun with a larger budget after one ran out finds every run
+        already finished."""
         out = self
+        if self.protocol.wall_limit != Protocol.wall_limit:
+            out = out.with_protocol(wall_limit=Protocol.wall_limit)
         if not self.imperfection_acts and self.protocol.imperfection != 0.0:
             out = out.with_protocol(imperfection=0.0)
         if self.protocol.slow_from is not None and not self.protocol.slow_window:
