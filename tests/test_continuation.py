@@ -358,9 +358,9 @@ def test_the_damping_checks_start_from_the_search_runs_checkpoints():
     fast = bc.find_dstar(pair, tol=1e-4, workers=1, cache=None)
     real = dstar_module.Evaluator._run_batch
 
-    def full(self, scenes):
+    def full(self, scenes, done):
         self.checkpoints.clear()
-        return real(self, scenes)
+        return real(self, scenes, done)
 
     try:
         dstar_module.Evaluator._run_batch = full

@@ -206,12 +206,13 @@ def test_two_workers_share_each_approach_path_and_find_the_same_bracket(tmp_path
     real = dstar.Evaluator._run_batch
     evaluators = []
 
-    def spy(self, scenes):
+    def spy(self, scenes, done):
         evaluators.append(self)
-        return real(self, scenes)
+        return real(self, scenes, done)
 
-    def each(self, scenes):
-        return list(self.pool.map(dstar._run_one, [sc.to_dict() for sc in scenes]))
+    def each(self, scenes, done):
+        for i, r in enumerate(self.pool.map(dstar._run_one, [sc.to_dict() for sc in scenes])):
+            done(i, r)
 
     results = {}
     for name in ("shared", "each"):
@@ -250,3 +251,35 @@ def test_a_search_rescales_the_imperfection_checks_path_instead_of_running_it(tm
     assert ran and all(p.imperfection == Protocol().imperfection for p in ran)
     assert {p.push for p in ran} == {Protocol().push, Protocol().push / 10}
     approach._memo.clear()
+
+
+def test_a_batch_keeps_its_finished_runs_where_one_of_them_fails(tmp_path, monkeypatch):
+    """A run that raises (out of its wall-time budget, say) no longer takes the batch's other runs
+    with it: each is kept in the run cache as it finishes, and the error is raised once all have
+    ended, so a search run again (with a larger --wall-limit) starts from them."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from beadchain.errors import BudgetExceededError
+    from beadchain.search import dstar
+    from beadchain.search.runcache import RunCache
+
+    def fake(scene_dict, resume=None):
+        if scene_dict["D"] < 0.12:
+            raise BudgetExceededError("run exceeded its wall-time budget")
+        return dict(outcome="thin", eps_contact=0.01, eps_snap=0.02, wall_s=1.0, steps=1)
+
+    monkeypatch.setattr(dstar, "_run_one", fake)
+    pair, p = Pair(0.026, 0.072, 2), Protocol(protocol="quasistatic")
+    store = RunCache(tmp_path / "runs.jsonl")
+    ev = dstar.Evaluator(pair, store, workers=1)
+    with pytest.raises(BudgetExceededError):
+        ev([(p, 0.11), (p, 0.13)])  # the failing run first: the one after it still runs and is kept
+    assert store.get(pair.at(0.13, p))["outcome"] == "thin" and store.get(pair.at(0.11, p)) is None
+    assert RunCache(tmp_path / "runs.jsonl").get(pair.at(0.13, p)) is not None  # on disk
+    # the pool's path: the error is raised after the slower run has finished and been kept
+    seen = []
+    with ThreadPoolExecutor(2) as pool:
+        futures = {0: pool.submit(fake, dict(D=0.11)), 1: pool.submit(lambda: (__import__("time").sleep(0.2), fake(dict(D=0.13)))[1])}
+        with pytest.raises(BudgetExceededError):
+            dstar._collect(futures, lambda i, r: seen.append((i, r["outcome"])))
+    assert seen == [(1, "thin")]

@@ -208,7 +208,7 @@ class Solver:
         self.ff, self.s = ff, s
         self.hessians = 0
         self.newton = 0
-        self.floored = 0  # equilibria accepted at the forces' round-off, above the Newton tolerance
+        self.floored = 0  # equilibria (and glide stages) accepted at the forces' round-off, above the Newton tolerance
 
     def stiffness(self, q) -> Stiffness:
         self.hessians += 1
@@ -847,7 +847,7 @@ class ContinuationRun:
     def _budget(self, eps: float):
         if time.perf_counter() - self.start > self.wall_limit:
             raise BudgetExceededError(f"run exceeded its wall-time budget of {self.wall_limit:g} s (--wall-limit) at "
-                                      f"eps = {eps:.5g}; raise --wall-limit")
+                                      f"eps = {eps:.5g}; raise --wall-limit (a search run again reuses the runs it finished)")
 
     # ---------------------------------------------------------------- the run
     def run(self):

@@ -493,7 +493,7 @@ def _floor_note(known: Dict[str, Dict[float, dict]]) -> str:
         return ""
     return ("; at the Newton check's tolerance LAMMPS's forces reached their round-off at "
             + ", ".join(f"D = {D:.6g}" for D in sorted(floored))
-            + " (equilibria accepted there: that check tightened Newton only down to the round-off)")
+            + " (equilibria and implicit stages accepted there: that check tightened Newton only down to the round-off)")
 
 
 def _describe(p: Protocol) -> str:

@@ -12,6 +12,7 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Callable, List, Optional, Sequence, Tuple
 
@@ -135,6 +136,30 @@ def _prepare_approach(scene_dict: dict) -> bool:
     return True
 
 
+def _settle(error: Optional[BaseException], done: Callable[[int, dict], None], i: int,
+            result: Callable[[], dict]) -> Optional[BaseException]:
+    """done(i, result()); its error (an Exception) is returned, as the first of a batch's unless
+    one came before."""
+    try:
+        done(i, result())
+    except Exception as exc:
+        return error or exc
+    return error
+
+
+def _collect(futures: dict, done: Callable[[int, dict], None]) -> None:
+    """done(i, result) for futures {i: future} in the order they finish; the first error (of a run,
+    or of done) is raised once all have ended."""
+    from concurrent.futures import as_completed
+
+    index = {f: i for i, f in futures.items()}
+    error = None
+    for f in as_completed(index):
+        error = _settle(error, done, index[f], f.result)
+    if error is not None:
+        raise error
+
+
 class Evaluator:
     """Runs scenes of one pair, several at once, through the cache; retries an unresolved
     run once with eps_max doubled.
@@ -174,17 +199,26 @@ class Evaluator:
                 self._approached[k] = max(pending[1], self._approached.get(k, -math.inf))
         return D <= self._approached.get(k, -math.inf)
 
-    def _run_batch(self, scenes: Sequence[Scene]) -> List[dict]:
+    def _run_batch(self, scenes: Sequence[Scene], done: Callable[[int, dict], None]) -> None:
+        """Run the scenes, calling done(i, result) as each run finishes, so that a finished run
+        is kept where another of the batch fails; the first error is raised once every run of
+        the batch has ended."""
         from ..engine.approach import key, no_disk
 
         dicts = [s.to_dict() for s in scenes]
         resumes = [self.checkpoints.get(snap_free_key(s)) for s in scenes]
         if self.pool is None:
-            return [_run_one(d, r) for d, r in zip(dicts, resumes)]
+            error = None
+            for i, (d, r) in enumerate(zip(dicts, resumes)):
+                error = _settle(error, done, i, partial(_run_one, d, r))
+            if error is not None:
+                raise error
+            return
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
             # approach path in each worker (beadchain.engine.continuation)
-            return list(self.pool.map(_run_one, dicts, resumes))
+            _collect({i: self.pool.submit(_run_one, d, r) for i, (d, r) in enumerate(zip(dicts, resumes))}, done)
+            return
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
         for i, sc in enumerate(scenes):
             k = key(sc)
@@ -217,7 +251,7 @@ class Evaluator:
                 self._approached[k] = max(D, self._approached.get(k, -math.inf))
             for i in shared[k]:  # (if the path failed, the run explains why)
                 futures[i] = self.pool.submit(_run_one, dicts[i])
-        return [futures[i].result() for i in range(len(scenes))]
+        _collect(futures, done)
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
@@ -227,8 +261,9 @@ class Evaluator:
             if r is None:
                 first.setdefault(self.store.key(scenes[i]), i)
         todo = list(first.values())
-        results = self._run_batch([scenes[i] for i in todo])
-        for i, r in zip(todo, results):
+
+        def done(j: int, r: dict):
+            i = todo[j]
             cp = r.pop("checkpoint", None)
             if cp is not None:
                 self.checkpoints.setdefault(snap_free_key(scenes[i]), cp)
@@ -242,6 +277,8 @@ class Evaluator:
                 self.store.put(retry, r)
             self.store.put(scenes[i], r)
             out[i] = r
+
+        self._run_batch([scenes[i] for i in todo], done)
         out = [r if r is not None else self.store.get(s) for s, r in zip(scenes, out)]
         for s, r in zip(scenes, out):
             self.runs[(s.protocol, s.D)] = r
