@@ -24,6 +24,14 @@ def _raise(signum, frame):
     raise Terminated(f"terminated by signal {signum}")
 
 
+def _raise_once(signum, frame):
+    """A worker's SIGTERM: raised once; later ones are ignored, so that the clean-up the first
+    started (a run's temporary folder) is not cut short by a second (the pool's terminate of a
+    broken pool, or the parent's death)."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated(f"terminated by signal {signum}")
+
+
 def terminate_as_interrupt() -> None:
     """In the main thread of the main process: SIGTERM raises :class:`Terminated`."""
     if threading.current_thread() is threading.main_thread():
@@ -32,8 +40,9 @@ def terminate_as_interrupt() -> None:
 
 def die_with_parent() -> None:
     """Initializer of a pool's worker processes: SIGTERM when the parent dies (Linux), raised as
-    :class:`Terminated` in the worker too, so that its run's temporary folder goes with it."""
-    signal.signal(signal.SIGTERM, _raise)
+    :class:`Terminated` in the worker too (once: see _raise_once), so that its run's temporary
+    folder goes with it."""
+    signal.signal(signal.SIGTERM, _raise_once)
     if sys.platform.startswith("linux"):
         import ctypes
 

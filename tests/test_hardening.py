@@ -542,6 +542,36 @@ def test_d11_sigterm_kills_the_pool_and_leaves_no_temporary_folder(tmp_path):
     assert not list(tmp_path.glob("beadchain-*"))
 
 
+def test_d11_a_second_sigterm_does_not_cut_a_workers_clean_up_short(tmp_path):
+    """A pool worker's first SIGTERM unwinds its run and removes its temporary folder; a second
+    one arriving during that clean-up (a broken pool's terminate, then the parent's death) is
+    ignored.  Here the clean-up itself sends it, before removing anything."""
+    import subprocess
+    import sys
+
+    code = f"""
+import os, shutil, signal, tempfile
+from beadchain.interrupts import Terminated, die_with_parent
+die_with_parent()
+real = shutil.rmtree
+def rmtree(path, *a, **k):
+    os.kill(os.getpid(), signal.SIGTERM)  # the second, as the clean-up starts
+    return real(path, *a, **k)
+shutil.rmtree = rmtree
+try:
+    with tempfile.TemporaryDirectory(prefix="beadchain-", dir={str(tmp_path)!r}) as d:
+        open(os.path.join(d, "f"), "w").close()
+        os.kill(os.getpid(), signal.SIGTERM)  # the first
+        for _ in range(10**8):
+            pass
+except Terminated:
+    print("unwound")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert "unwound" in out.stdout, out.stderr
+    assert not list(tmp_path.glob("beadchain-*"))
+
+
 def test_d11_sigterm_of_a_dumping_run_leaves_nothing(tmp_path):
     import subprocess
     import sys
