@@ -29,7 +29,7 @@ def _raise_once(signum, frame):
     started (a run's temporary folder) is not cut short by a second (the pool's terminate of a
     broken pool, or the parent's death)."""
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    raise Terminated(f"terminated by signal {signum}")
+    _raise(signum, frame)
 
 
 def terminate_as_interrupt() -> None:

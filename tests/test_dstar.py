@@ -281,5 +281,5 @@ def test_a_batch_keeps_its_finished_runs_where_one_of_them_fails(tmp_path, monke
     with ThreadPoolExecutor(2) as pool:
         futures = {0: pool.submit(fake, dict(D=0.11)), 1: pool.submit(lambda: (__import__("time").sleep(0.2), fake(dict(D=0.13)))[1])}
         with pytest.raises(BudgetExceededError):
-            dstar._collect(futures, lambda i, r: seen.append((i, r["outcome"])))
+            dstar._collect(dstar._finished(futures), lambda i, r: seen.append((i, r["outcome"])))
     assert seen == [(1, "thin")]

@@ -136,28 +136,25 @@ def _prepare_approach(scene_dict: dict) -> bool:
     return True
 
 
-def _settle(error: Optional[BaseException], done: Callable[[int, dict], None], i: int,
-            result: Callable[[], dict]) -> Optional[BaseException]:
-    """done(i, result()); its error (an Exception) is returned, as the first of a batch's unless
-    one came before."""
-    try:
-        done(i, result())
-    except Exception as exc:
-        return error or exc
-    return error
+def _collect(finished, done: Callable[[int, dict], None]) -> None:
+    """done(i, result()) for each (i, result) of ``finished`` (in the order the runs finish); the
+    first error (of a run, or of done) is raised once all have ended."""
+    error = None
+    for i, result in finished:
+        try:
+            done(i, result())
+        except Exception as exc:
+            error = error or exc
+    if error is not None:
+        raise error
 
 
-def _collect(futures: dict, done: Callable[[int, dict], None]) -> None:
-    """done(i, result) for futures {i: future} in the order they finish; the first error (of a run,
-    or of done) is raised once all have ended."""
+def _finished(futures: dict):
+    """(i, its result) for futures {i: future}, in the order they finish."""
     from concurrent.futures import as_completed
 
     index = {f: i for i, f in futures.items()}
-    error = None
-    for f in as_completed(index):
-        error = _settle(error, done, index[f], f.result)
-    if error is not None:
-        raise error
+    return ((index[f], f.result) for f in as_completed(index))
 
 
 class Evaluator:
@@ -208,16 +205,12 @@ class Evaluator:
         dicts = [s.to_dict() for s in scenes]
         resumes = [self.checkpoints.get(snap_free_key(s)) for s in scenes]
         if self.pool is None:
-            error = None
-            for i, (d, r) in enumerate(zip(dicts, resumes)):
-                error = _settle(error, done, i, partial(_run_one, d, r))
-            if error is not None:
-                raise error
+            _collect(((i, partial(_run_one, d, r)) for i, (d, r) in enumerate(zip(dicts, resumes))), done)
             return
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
             # approach path in each worker (beadchain.engine.continuation)
-            _collect({i: self.pool.submit(_run_one, d, r) for i, (d, r) in enumerate(zip(dicts, resumes))}, done)
+            _collect(_finished({i: self.pool.submit(_run_one, d, r) for i, (d, r) in enumerate(zip(dicts, resumes))}), done)
             return
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
         for i, sc in enumerate(scenes):
@@ -251,7 +244,7 @@ class Evaluator:
                 self._approached[k] = max(D, self._approached.get(k, -math.inf))
             for i in shared[k]:  # (if the path failed, the run explains why)
                 futures[i] = self.pool.submit(_run_one, dicts[i])
-        _collect(futures, done)
+        _collect(_finished(futures), done)
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
