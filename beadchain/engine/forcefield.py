@@ -1,11 +1,12 @@
-"""LAMMPS as a force engine: energy, forces and Hessian of the free coordinates at given positions.
+"""LAMMPS as a force engine: forces and Hessian of the free coordinates at given positions.
 
 In the manner of ASE's ``LAMMPSlib`` calculator, one LAMMPS instance, loaded with the input that
-:mod:`beadchain.engine.inputs` renders from the templates, is kept open and answers "energy and
-forces at these positions": the positions are written into LAMMPS's own array (in atom-ID
-order; the input turns atom sorting off, so the local order never changes) and ``run 1 pre no
-post no`` evaluates the force field without moving anything (no fix integrates).  ``run 0``
-with ``pre no`` would not recompute the forces after the positions changed.
+:mod:`beadchain.engine.inputs` renders from the templates, is kept open and answers "forces at
+these positions": the positions are written into LAMMPS's own array (in atom-ID order; the input
+turns atom sorting off, so the local order never changes) and ``run 1 pre no post no`` evaluates
+the force field without moving anything (no fix integrates).  ``run 0`` with ``pre no`` would
+not recompute the forces after the positions changed.  No energy is tallied: a force call that
+tallies none is cheaper, and LAMMPS's granular pair style (the Hertz contact) tallies none at all.
 
 The Hessian of the free coordinates is a central difference of LAMMPS's forces over a colouring
 of its sparsity pattern: a node of a chain couples only to the nodes within two places of it
@@ -115,7 +116,7 @@ class OutsideBox(ArithmeticError):
 
 
 class LammpsForceField:
-    """One LAMMPS instance holding a scene's two chains, answering energies, forces and Hessians."""
+    """One LAMMPS instance holding a scene's two chains, answering forces and Hessians."""
 
     def __init__(self, scene: Scene, folder: Path, numerics: Numerics, D: Optional[float] = None):
         if scene.protocol.protocol != "quasistatic":
@@ -221,11 +222,6 @@ class LammpsForceField:
         a, b, _ = self._free_runs
         f = self.array("f")
         return np.concatenate((f[a, :2], f[b, :2])).ravel()
-
-    def energy(self, q: np.ndarray) -> float:
-        """MODEL.md's energy (stretching, bending, contact) at q."""
-        self.forces(q)
-        return float(self.lmp.get_thermo("pe"))  # total, not per atom (thermo_modify norm no)
 
     def contact_pairs(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """(thin free index, thick free index) pairs closer than the contact distance plus margin."""
