@@ -508,6 +508,51 @@ def test_the_glides_implicit_steps_converge_at_their_order_to_the_damped_motion(
             run.close()
 
 
+@pytest.mark.parametrize("N", [4, 62])
+def test_the_glides_embedded_error_estimate_is_the_steps_local_error(N):
+    """The embedded error estimate of a TR-BDF2 step (ContinuationRun._trbdf2 with estimate) on
+    LAMMPS's forces, against the step's true local error from LinearMotion's closed form (the damped
+    motion of straight beams, slowest modes excited): within 5% at steps of 1/40 and 1/80 of the
+    slowest period (0.2-0.6% measured), and within 20% at 1/10 (1.4-5%).  With the stiffest mode
+    excited too (a hundredth of the slow amplitude), whose oscillation the step damps, it stays
+    within 0.5-1.5x of step doubling's estimate (the whole step against two halves; 0.77-0.98x
+    measured), where a single pass of its stiff filter gave 6x (N = 4) and 46x (N = 62)."""
+    from beadchain.engine.linear import LinearMotion
+
+    t, T = 0.02, 0.03
+    scene = bc.Scene(t, T, N, 1.0, protocol=QS)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), resolve(scene))
+        ff = run.ff
+        try:
+            eps = 0.5 * theory.buckling_strain(t, N)
+            ff.set_strain(eps)
+            xs = ff.q_straight(eps)
+            motion = LinearMotion(ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+            unit = lambda k: motion.s * motion.U[:, k] / np.max(np.abs(motion.s * motion.U[:, k]))
+            d0 = 1e-5 * t * (unit(0) + 0.3 * unit(1))
+            v0 = 1e-5 * t * math.sqrt(motion.w[0]) * unit(0)
+            period = 2.0 * math.pi / math.sqrt(motion.w[0])
+            for k, within in ((10, 0.2), (40, 0.05), (80, 0.05)):
+                for start in (0.0, 0.2 * period):
+                    qa, va = motion.at(d0, v0, start)
+                    run._glide_K, run._glide_A = None, {}
+                    q1, _, e = run._trbdf2(xs + qa, va, period / k, estimate=True)
+                    true = q1 - xs - motion.at(d0, v0, start + period / k)[0]
+                    ratio = np.max(np.abs(e)) / np.max(np.abs(true))
+                    assert abs(ratio - 1.0) < within, (k, start, ratio)
+            d0 = 1e-5 * t * (unit(0) + 0.01 * unit(-1))
+            for k in (10, 40):
+                h = period / k
+                run._glide_K, run._glide_A = None, {}
+                q1, _, e = run._trbdf2(xs + d0, v0, h, estimate=True)
+                half = run._trbdf2(*run._trbdf2(xs + d0, v0, 0.5 * h), 0.5 * h)
+                doubling = np.max(np.abs(half[0] - q1)) * 4.0 / 3.0  # the whole step's error, 2^2/(2^2 - 1)
+                assert 0.5 < np.max(np.abs(e)) / doubling < 1.5, (k, np.max(np.abs(e)), doubling)
+        finally:
+            run.close()
+
+
 def test_a_glide_stage_below_the_round_off_of_the_forces_is_solved_at_that_round_off():
     """Where the Newton tolerance lies below what LAMMPS's forces resolve (at N = 512 with the
     default force_tol every stage's residual stalls near 126x that tolerance, and no snap there

@@ -88,19 +88,28 @@ MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units 
 LEAP = 1e4
 LEAP_NEAR = 10.0  # that equilibrium lies within this x kick of the snap's start
 SNAP_PERIODS = 2000  # the snap's dynamics may last this many periods of the thin beam's slowest mode
-# a snap's slow stretch (ContinuationRun.glide): implicit (TR-BDF2) steps, each with a local error below
-# GLIDE_RTOL of its own displacement (x check_strain / its default: the step check's / 4 holds them
-# to a quarter of that), while they are at least GLIDE_MIN of a period of the thin beam's slowest
-# mode long (shorter, the motion is fast enough for the dynamics to take over)
-GLIDE_RTOL = 0.02
-GLIDE_MIN = 0.00625
-# ... and at least this many MD steps long: a TR-BDF2 step checked by step doubling (three steps)
-# costs as much as 580 MD steps at N = 4 and 120 at N = 62 (straight beams, (0.02, 0.03); more where
-# the Hessian is renewed)
-GLIDE_MIN_STEPS = 500
+# a snap's slow stretch (ContinuationRun.glide): implicit (TR-BDF2) steps, each with a local error
+# (embedded, ContinuationRun._trbdf2) below GLIDE_RTOL of its own displacement (x check_strain / its
+# default: the step check's / 4 holds them to a quarter of that), while they are at least GLIDE_MIN
+# of a period of the thin beam's slowest mode long (shorter, the motion is fast enough for the
+# dynamics to take over).  Measured by benchmarks/continuation/glide_check.py: with 0.02, the value
+# for step doubling's estimate, one run of 36 (N = 8, thin side) missed an event of the dynamics
+# alone (the same outcome); with 0.005 all 36 meet them (repeats at one strain merged)
+GLIDE_RTOL = 0.005
+GLIDE_MIN = 0.003125
+# ... and at least this many MD steps long: one TR-BDF2 step, its error embedded, is a third of the
+# three steps of step doubling, which cost as much as 580 MD steps at N = 4 and 120 at N = 62
+# (straight beams, (0.02, 0.03); more where the Hessian is renewed)
+GLIDE_MIN_STEPS = 250
 GLIDE_STEPS = 2000  # implicit steps per glide at most
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
+# the quadrature of order 3 on the TR-BDF2 step's nodes 0, a, 1 (a = 2 - sqrt(2)): weights
+# b1 + b2 + b3 = 1, b2 a + b3 = 1/2, b2 a^2 + b3 = 1/3 (the glide's embedded error estimate)
+_A = 2.0 - math.sqrt(2.0)
+TRBDF2_QUADRATURE = (1.0 - 1.0 / (6.0 * _A * (1.0 - _A)) - (0.5 - 1.0 / (6.0 * (1.0 - _A))),
+                     1.0 / (6.0 * _A * (1.0 - _A)), 0.5 - 1.0 / (6.0 * (1.0 - _A)))
+FILTERS = 2  # the embedded error estimate's passes through (I - d J)^-1 (see ContinuationRun._trbdf2)
 RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
 RITZ_SWEEPS = 2
 
@@ -1229,10 +1238,9 @@ class ContinuationRun:
         Euler with ``glide_order`` 1), whose stages solve by Newton's method with (M + c K) (a
         banded factorisation; the Hessian K kept while the iterations converge, else taken afresh),
         to the Newton tolerance in force (or, where they stall, to FLOOR x the forces' round-off).
-        Each step of h is taken once whole and once as two halves: their difference / (2^order - 1)
-        (the local error, free of the stiff modes, which both damp) must stay below GLIDE_RTOL
-        (scaled with check_strain) of the step's displacement, the two halves' result is kept, and
-        h adapts.  The glide ends once the steps this asks for are shorter than GLIDE_MIN of a
+        Each step's local error (embedded in the TR-BDF2 step, :meth:`_trbdf2`; backward Euler's
+        by step doubling, the whole step against two halves, whose result is kept) must stay below
+        GLIDE_RTOL (scaled with check_strain) of the step's displacement, and h adapts.  The glide ends once the steps this asks for are shorter than GLIDE_MIN of a
         period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion is too fast:
         the dynamics goes on from there, with the glide's velocities), at tau_max, after
         GLIDE_STEPS steps, or where a step cannot be solved.  Its error along a creep is a shift in
@@ -1257,14 +1265,21 @@ class ContinuationRun:
                     break
                 if order == 2 and acc is None:
                     acc = self.ff.forces(q) / self.mass
-                whole = step(q, v, h, acc)
-                first = step(q, v, 0.5 * h, acc) if whole is not None else None
-                second = step(*first, 0.5 * h) if first is not None else None
-                if second is None:
-                    h *= 0.5
-                    continue
+                if order == 2:  # one step, its error embedded
+                    taken = self._trbdf2(q, v, h, acc, estimate=True)
+                    if taken is None:
+                        h *= 0.5
+                        continue
+                    second, err = taken[:2], np.max(np.abs(taken[2]))
+                else:  # step doubling: the whole step against two halves, whose result is kept
+                    whole = step(q, v, h, acc)
+                    first = step(q, v, 0.5 * h, acc) if whole is not None else None
+                    second = step(*first, 0.5 * h) if first is not None else None
+                    if second is None:
+                        h *= 0.5
+                        continue
+                    err = np.max(np.abs(second[0] - whole[0])) / richardson
                 disp = np.max(np.abs(second[0] - q))
-                err = np.max(np.abs(second[0] - whole[0])) / richardson
                 if not err <= rtol * disp:
                     h *= max(0.2, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 0.5
                     continue
@@ -1288,12 +1303,22 @@ class ContinuationRun:
         q1 = self._stage(q, v, h)
         return None if q1 is None else (q1, (q1 - q) / h)
 
-    def _trbdf2(self, q: np.ndarray, v: np.ndarray, h: float, acc: Optional[np.ndarray] = None):
+    def _trbdf2(self, q: np.ndarray, v: np.ndarray, h: float, acc: Optional[np.ndarray] = None,
+                estimate: bool = False):
         """One TR-BDF2 step of the damped dynamics from (q, v), y' = F(y) with y = (q, v) and
         F = (v, M^-1 f(q) - gamma v): a trapezoidal stage over a fraction a = 2 - sqrt(2) of h, then
         BDF2 over the rest.  Second order and L-stable (the stiff modes are damped, not rung); both
         stages solve y = b + d F(y) with the same d = a h / 2, so they share M + c K.  ``acc``: M^-1 f(q),
-        where the caller has it.  (q1, v1), or None."""
+        where the caller has it.  (q1, v1), or None.
+
+        With ``estimate``, (q1, v1, e): e the step's local error in q, embedded (as Hosea and
+        Shampine's TR-BDF2 does): the third-order quadrature of F over the step's nodes 0, a, 1 (F
+        at the stages is (y - b) / d, no force call) less the step, O(h^3) as the step's error is,
+        passed FILTERS times through (I - d J)^-1 (a solve each with the stages' own M + c K) so
+        that the stiff modes the step damps do not inflate it.  On the damped linear motion of
+        straight beams (N = 4 and 62) it is the true local error within 2% at steps of 1/40 of the
+        slowest period and within 12% at 1/10; with the stiffest mode excited as well, it is 0.77
+        to 0.98 of step doubling's estimate, which compares two results that both damp it."""
         a = 2.0 - math.sqrt(2.0)
         d = 0.5 * a * h
         g = self.s.gamma
@@ -1304,12 +1329,24 @@ class ContinuationRun:
         if qg is None:
             return None
         vg = (qg - bq) / d
+        ag = (vg - bv) / d  # F's second half at the stage: M^-1 f(qg) - gamma vg
         s, w = a * (2.0 - a), (1.0 - a) ** 2
         bq, bv = (qg - w * q) / s, (vg - w * v) / s
         q1 = self._stage(bq, bv, d)
         if q1 is None:
             return None
-        return q1, (q1 - bq) / d
+        v1 = (q1 - bq) / d
+        if not estimate:
+            return q1, v1
+        b1, b2, b3 = TRBDF2_QUADRATURE
+        eq = h * (b1 * v + b2 * vg + b3 * v1) - (q1 - q)
+        ev = h * (b1 * (acc - g * v) + b2 * ag + b3 * (v1 - bv) / d) - (v1 - v)
+        c = d * d / (1.0 + g * d)
+        A = self._glide_A[c]
+        for _ in range(FILTERS):
+            xq = A.solve(self.mass * (eq + d * ev / (1.0 + g * d)))
+            eq, ev = xq, (xq - eq) / d
+        return q1, v1, eq
 
     def _stage(self, bq: np.ndarray, bv: np.ndarray, d: float) -> Optional[np.ndarray]:
         """The implicit stage y = b + d F(y): q = bq + d v, v = bv + d (M^-1 f(q) - gamma v), that is
