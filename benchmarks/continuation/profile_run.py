@@ -20,7 +20,8 @@ HERE = Path(__file__).resolve().parent
 def one(scene, num):
     from beadchain.engine import continuation as C
 
-    run = C.ContinuationRun(scene, Path(tempfile.mkdtemp()), num)
+    folder = tempfile.TemporaryDirectory(prefix="bc-profile-")  # removed as the run closes
+    run = C.ContinuationRun(scene, Path(folder.name), num)
     run.path.extend(scene.D * 1.5)
     parts = defaultdict(float)
     ff = run.ff
@@ -64,6 +65,7 @@ def one(scene, num):
             setattr(obj, attr, fn)
     diag = run.diagnostics()
     run.close()
+    folder.cleanup()
     return outcome, total, dict(parts), diag
 
 

@@ -46,18 +46,19 @@ def main():
         for r in rows:
             if (r["N"], r["t"], r["T"]) in done:
                 continue
-            os.environ["BEADCHAIN_CACHE"] = tempfile.mkdtemp(prefix="bc-qs-")
             import beadchain as bc
 
-            t0 = time.perf_counter()
-            try:
-                res = bc.find_dstar(bc.Pair(float(r["t"]), float(r["T"]), int(r["N"])), tol=args.tol,
-                                    workers=args.workers)
-                qs = dict(qs_dstar=res.dstar, qs_err=res.err, qs_status=res.status, qs_lo=res.lo, qs_hi=res.hi,
-                          qs_runs=len(res.runs))
-            except bc.BeadchainError as exc:
-                qs = dict(qs_dstar="", qs_err="", qs_status=f"error: {exc}"[:200], qs_lo="", qs_hi="", qs_runs="")
-            wall = time.perf_counter() - t0
+            with tempfile.TemporaryDirectory(prefix="bc-qs-") as cache:  # a fresh cache, removed after
+                os.environ["BEADCHAIN_CACHE"] = cache
+                t0 = time.perf_counter()
+                try:
+                    res = bc.find_dstar(bc.Pair(float(r["t"]), float(r["T"]), int(r["N"])), tol=args.tol,
+                                        workers=args.workers)
+                    qs = dict(qs_dstar=res.dstar, qs_err=res.err, qs_status=res.status, qs_lo=res.lo, qs_hi=res.hi,
+                              qs_runs=len(res.runs))
+                except bc.BeadchainError as exc:
+                    qs = dict(qs_dstar="", qs_err="", qs_status=f"error: {exc}"[:200], qs_lo="", qs_hi="", qs_runs="")
+                wall = time.perf_counter() - t0
             ref, ref_err = float(r["ref_dstar"]), float(r["ref_err"])
             diff = (qs["qs_dstar"] - ref) if qs["qs_dstar"] != "" else ""
             within = (abs(diff) <= qs["qs_err"] + ref_err) if diff != "" else ""

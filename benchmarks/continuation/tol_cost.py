@@ -16,12 +16,13 @@ HERE = Path(__file__).resolve().parent
 
 
 def search(N, t, T, tol, workers):
-    os.environ["BEADCHAIN_CACHE"] = tempfile.mkdtemp(prefix="bc-tol-")
     import beadchain as bc
     from beadchain.engine import continuation
 
     continuation.forget_paths()
-    return bc.find_dstar(bc.Pair(t, T, N), tol=tol, workers=workers)
+    with tempfile.TemporaryDirectory(prefix="bc-tol-") as cache:  # a fresh cache, removed after
+        os.environ["BEADCHAIN_CACHE"] = cache
+        return bc.find_dstar(bc.Pair(t, T, N), tol=tol, workers=workers)
 
 
 def main():
