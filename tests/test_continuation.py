@@ -461,6 +461,17 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     assert abs(da["events"][-1]["eps"] - db["events"][-1]["eps"]) < tol
 
 
+def _straight_motion(run, t, N):
+    """The straight beams of ``run`` at half the thin beam's buckling strain (a stable equilibrium,
+    set as the run's strain) and LinearMotion, the closed form of the damped dynamics about them."""
+    from beadchain.engine.linear import LinearMotion
+
+    eps = 0.5 * theory.buckling_strain(t, N)
+    run.ff.set_strain(eps)
+    xs = run.ff.q_straight(eps)
+    return xs, LinearMotion(run.ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+
+
 @pytest.mark.parametrize("N", [4, 62])
 def test_the_glides_implicit_steps_converge_at_their_order_to_the_damped_motion(N):
     """The glide's steps (ContinuationRun._trbdf2, and backward Euler with glide_order 1) on LAMMPS's
@@ -470,19 +481,13 @@ def test_the_glides_implicit_steps_converge_at_their_order_to_the_damped_motion(
     its slowest mode in steps of 1/20, 1/40 and 1/80 of a period.  TR-BDF2's error falls 4x per
     halving of the step (second order: 3.85x and 3.93x measured, 3.4-4.6x accepted) and is below 1e-2 of the displacement
     at 1/40; backward Euler's falls 2x (first order: 1.83x, 1.91x; 1.7-2.3x), the check that the test tells the orders apart."""
-    from beadchain.engine.linear import LinearMotion
-
     t, T = 0.02, 0.03
     scene = bc.Scene(t, T, N, 1.0, protocol=QS)  # far apart: no contact
     num = resolve(scene)
     with tempfile.TemporaryDirectory() as tmp:
         run = ContinuationRun(scene, Path(tmp), num)
-        ff = run.ff
         try:
-            eps = 0.5 * theory.buckling_strain(t, N)
-            ff.set_strain(eps)
-            xs = ff.q_straight(eps)
-            motion = LinearMotion(ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+            xs, motion = _straight_motion(run, t, N)
             assert motion.w[0] > 0  # stable
             first, second = motion.s * motion.U[:, 0], motion.s * motion.U[:, 1]
             d0 = 1e-5 * t * (first / np.max(np.abs(first)) + 0.3 * second / np.max(np.abs(second)))
@@ -517,18 +522,12 @@ def test_the_glides_embedded_error_estimate_is_the_steps_local_error(N):
     excited too (a hundredth of the slow amplitude), whose oscillation the step damps, it stays
     within 0.5-1.5x of step doubling's estimate (the whole step against two halves; 0.77-0.98x
     measured), where a single pass of its stiff filter gave 6x (N = 4) and 46x (N = 62)."""
-    from beadchain.engine.linear import LinearMotion
-
     t, T = 0.02, 0.03
     scene = bc.Scene(t, T, N, 1.0, protocol=QS)
     with tempfile.TemporaryDirectory() as tmp:
         run = ContinuationRun(scene, Path(tmp), resolve(scene))
-        ff = run.ff
         try:
-            eps = 0.5 * theory.buckling_strain(t, N)
-            ff.set_strain(eps)
-            xs = ff.q_straight(eps)
-            motion = LinearMotion(ff.hessian(xs, run.s.h), run.mass, run.s.gamma)
+            xs, motion = _straight_motion(run, t, N)
             unit = lambda k: motion.s * motion.U[:, k] / np.max(np.abs(motion.s * motion.U[:, k]))
             d0 = 1e-5 * t * (unit(0) + 0.3 * unit(1))
             v0 = 1e-5 * t * math.sqrt(motion.w[0]) * unit(0)
