@@ -1240,7 +1240,8 @@ class ContinuationRun:
         to the Newton tolerance in force (or, where they stall, to FLOOR x the forces' round-off).
         Each step's local error (embedded in the TR-BDF2 step, :meth:`_trbdf2`; backward Euler's
         by step doubling, the whole step against two halves, whose result is kept) must stay below
-        GLIDE_RTOL (scaled with check_strain) of the step's displacement, and h adapts.  The glide ends once the steps this asks for are shorter than GLIDE_MIN of a
+        GLIDE_RTOL (scaled with check_strain) of the step's displacement, and h adapts.  The glide
+        ends once the steps this asks for are shorter than GLIDE_MIN of a
         period of the thin beam's slowest mode or GLIDE_MIN_STEPS MD steps (the motion is too fast:
         the dynamics goes on from there, with the glide's velocities), at tau_max, after
         GLIDE_STEPS steps, or where a step cannot be solved.  Its error along a creep is a shift in
@@ -1316,8 +1317,8 @@ class ContinuationRun:
         at the stages is (y - b) / d, no force call) less the step, O(h^3) as the step's error is,
         passed FILTERS times through (I - d J)^-1 (a solve each with the stages' own M + c K) so
         that the stiff modes the step damps do not inflate it.  On the damped linear motion of
-        straight beams (N = 4 and 62) it is the true local error within 2% at steps of 1/40 of the
-        slowest period and within 12% at 1/10; with the stiffest mode excited as well, it is 0.77
+        straight beams (N = 4 and 62) it is the true local error within 1% at steps of 1/40 of the
+        slowest period and within 6% at 1/10; with the stiffest mode excited as well, it is 0.77
         to 0.98 of step doubling's estimate, which compares two results that both damp it."""
         a = 2.0 - math.sqrt(2.0)
         d = 0.5 * a * h
