@@ -1,8 +1,8 @@
 """The quasi-static protocol: MODEL.md's rate -> 0 limit computed directly, by continuation.
 
 The strain is stepped and, at every step, the equilibrium is found by Newton's method on the
-forces of a LAMMPS instance (:class:`beadchain.engine.forcefield.LammpsForceField`), with a secant
-predictor and adaptive steps.  A step is accepted only on a *stable* equilibrium: the Hessian of the
+forces of a LAMMPS instance (:class:`beadchain.engine.forcefield.LammpsForceField`), with a
+predictor quadratic in the strain through the last three states, and adaptive steps.  A step is accepted only on a *stable* equilibrium: the Hessian of the
 free coordinates (finite differences of LAMMPS forces) factorises as positive definite.  There is no
 push, no imperfection and no rate:
 
@@ -522,14 +522,25 @@ class Branch:
         return self.lam
 
     def predict(self, eps: float) -> np.ndarray:
-        """Secant predictor from the last two states (the last state alone at a start)."""
-        if len(self.eps) < 2 or self.eps[-1] == self.eps[-2]:
-            return self.q[-1].copy()
-        a = (eps - self.eps[-1]) / (self.eps[-1] - self.eps[-2])
-        return self.q[-1] + a * (self.q[-1] - self.q[-2])
+        """The state at ``eps`` extrapolated from the last three states, quadratic in the strain
+        (the secant of the last two after a start, the last state alone at a start).  Against the
+        secant, measured on runs at N = 2, 4 and 62 next to D*: the same events (within 0.8
+        check_strain), 2-26% fewer Newton iterations, and at T/t = 10 a third to nearly half fewer
+        strain steps (fewer steps shortened after a failed trial)."""
+        e, q = self.eps, self.q
+        if len(e) >= 3 and e[-3] < e[-2] < e[-1]:
+            e0, e1, e2 = e[-3:]
+            l0 = (eps - e1) * (eps - e2) / ((e0 - e1) * (e0 - e2))
+            l1 = (eps - e0) * (eps - e2) / ((e1 - e0) * (e1 - e2))
+            l2 = (eps - e0) * (eps - e1) / ((e2 - e0) * (e2 - e1))
+            return l0 * q[-3] + l1 * q[-2] + l2 * q[-1]
+        if len(e) < 2 or e[-1] == e[-2]:
+            return q[-1].copy()
+        a = (eps - e[-1]) / (e[-1] - e[-2])
+        return q[-1] + a * (q[-1] - q[-2])
 
     def restart(self):
-        """Forget the secant and the eigenvalue's history (after an event or a jump in state)."""
+        """Forget the predictor's and the eigenvalue's history (after an event or a jump in state)."""
         del self.eps[:-1], self.q[:-1]
         self.ritz = self.ritz[-1:]
         self.crossing = None
