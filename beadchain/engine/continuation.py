@@ -106,9 +106,10 @@ FAR = 2.0  # the approach path's centre-line distance: the beams never meet
 ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
 # the quadrature of order 3 on the TR-BDF2 step's nodes 0, a, 1 (a = 2 - sqrt(2)): weights
 # b1 + b2 + b3 = 1, b2 a + b3 = 1/2, b2 a^2 + b3 = 1/3 (the glide's embedded error estimate)
-_A = 2.0 - math.sqrt(2.0)
-TRBDF2_QUADRATURE = (1.0 - 1.0 / (6.0 * _A * (1.0 - _A)) - (0.5 - 1.0 / (6.0 * (1.0 - _A))),
-                     1.0 / (6.0 * _A * (1.0 - _A)), 0.5 - 1.0 / (6.0 * (1.0 - _A)))
+TRBDF2_A = 2.0 - math.sqrt(2.0)  # the fraction of a TR-BDF2 step its trapezoidal stage takes
+_B2 = 1.0 / (6.0 * TRBDF2_A * (1.0 - TRBDF2_A))
+_B3 = 0.5 - 1.0 / (6.0 * (1.0 - TRBDF2_A))
+TRBDF2_QUADRATURE = (1.0 - _B2 - _B3, _B2, _B3)
 FILTERS = 2  # the embedded error estimate's passes through (I - d J)^-1 (see ContinuationRun._trbdf2)
 RITZ_VECTORS = 4  # the subspace that tracks the smallest eigenvalue along a branch
 RITZ_SWEEPS = 2
@@ -1264,38 +1265,37 @@ class ContinuationRun:
         h = 2.0 * shortest  # (twice the shortest: a motion too fast fails at once, a slow one doubles
         tau, steps = 0.0, 0  # the step at every step it takes)
         order = self.glide_order
-        step = self._trbdf2 if order == 2 else self._euler
-        richardson = 2.0 ** order - 1.0  # the halves' error is their difference from the whole / this
         grow = 1.0 if order == 1 else 1.0 / (order + 1.0)  # (backward Euler's steps as they always were)
         self._glide_K, self._glide_A = None, {}  # the Hessian the steps keep, and M + c K by c
         rtol = self.s.glide_rtol
-        acc = None  # M^-1 f at q: the whole step and the first half start from it (TR-BDF2 needs it)
+        acc = None  # M^-1 f at q, which the TR-BDF2 step starts from
         try:
             while tau < tau_max and steps < GLIDE_STEPS:
                 h = min(h, tau_max - tau)
                 if h < shortest:
                     break
-                if order == 2 and acc is None:
-                    acc = self.ff.forces(q) / self.mass
                 if order == 2:  # one step, its error embedded
+                    if acc is None:
+                        acc = self.ff.forces(q) / self.mass
                     taken = self._trbdf2(q, v, h, acc, estimate=True)
                     if taken is None:
                         h *= 0.5
                         continue
-                    second, err = taken[:2], np.max(np.abs(taken[2]))
-                else:  # step doubling: the whole step against two halves, whose result is kept
-                    whole = step(q, v, h, acc)
-                    first = step(q, v, 0.5 * h, acc) if whole is not None else None
-                    second = step(*first, 0.5 * h) if first is not None else None
-                    if second is None:
+                    kept, err = taken[:2], np.max(np.abs(taken[2]))
+                else:  # backward Euler by step doubling: the whole step against two halves, whose
+                    # result is kept; their difference is its error (/ (2^1 - 1))
+                    whole = self._euler(q, v, h)
+                    first = self._euler(q, v, 0.5 * h) if whole is not None else None
+                    kept = self._euler(*first, 0.5 * h) if first is not None else None
+                    if kept is None:
                         h *= 0.5
                         continue
-                    err = np.max(np.abs(second[0] - whole[0])) / richardson
-                disp = np.max(np.abs(second[0] - q))
+                    err = np.max(np.abs(kept[0] - whole[0]))
+                disp = np.max(np.abs(kept[0] - q))
                 if not err <= rtol * disp:
                     h *= max(0.2, 0.9 * (rtol * disp / err) ** grow) if err > 0 else 0.5
                     continue
-                q, v = second
+                q, v = kept
                 acc = None
                 tau += h
                 steps += 1
@@ -1331,7 +1331,7 @@ class ContinuationRun:
         straight beams (N = 4 and 62) it is the true local error within 1% at steps of 1/40 of the
         slowest period and within 6% at 1/10; with the stiffest mode excited as well, it is 0.77
         to 0.98 of step doubling's estimate, which compares two results that both damp it."""
-        a = 2.0 - math.sqrt(2.0)
+        a = TRBDF2_A
         d = 0.5 * a * h
         g = self.s.gamma
         if acc is None:
