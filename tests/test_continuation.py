@@ -1,6 +1,7 @@
 """The quasi-static protocol (beadchain.engine.continuation): LAMMPS as a force engine, checked
 against MODEL.md's energy in beadchain.model.energy, and its outcomes and D* against the theory
 and the dynamic protocol's converged references (data/results/regimes.csv)."""
+import contextlib
 import math
 import tempfile
 from pathlib import Path
@@ -431,7 +432,9 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     delicate) a run that crosses the snap's start in closed form ends as the run without the
     leap: the same outcome, the same strains (within twice the check_strain they are located
     to) of every continued loss of stability and of the deciding snap, in fewer MD steps (under
-    0.8x).  At D = 0.17206 the state after the leap leaves a saddle along a mode even under the
+    0.95x: measured 0.88 and 0.89 at D = 0.171996 and 0.17206; it was under 0.8x before the
+    snap's start was relaxed, Solver.relaxed, which lets the glide cross more of a slow start
+    in the run without the leap too).  At D = 0.17206 the state after the leap leaves a saddle along a mode even under the
     mirror, whose two signs are different snaps: a step-off along it (the rest-on-a-saddle
     step-off, which once turned this run thick) would not be the dynamics'."""
     from beadchain.engine import continuation
@@ -451,7 +454,7 @@ def test_a_slow_snap_crossed_in_closed_form_ends_as_the_dynamics_alone_ends_it(D
     (a, da), (b, db) = out[True], out[False]
     assert a == b
     assert da["snap_leapt_steps"] > 0 and db["snap_leapt_steps"] == 0
-    assert da["snap_md_steps"] < 0.8 * db["snap_md_steps"]
+    assert da["snap_md_steps"] < 0.95 * db["snap_md_steps"]
     # every branch continued past a loss of stability, and the deciding snap, at the same strains
     # (a run may step off a saddle it rests on once more or less: a 'snap' event at the same strain)
     continued = lambda d: [e["eps"] for e in d["events"] if e["kind"] == "continued"]
@@ -621,6 +624,55 @@ def test_a_snap_glided_by_implicit_steps_ends_as_the_dynamics_alone_ends_it(N, t
     assert abs(ea - eb) < tol  # decided at the same strain
 
 
+@contextlib.contextmanager
+def _recorded(scene, method, keep):
+    """A continuation run of ``scene`` with its solver's ``method`` recorded: (run, items), the
+    run still open; items are keep(args, kwargs, result) of each call, where not None."""
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(scene, Path(tmp), resolve(scene))
+        try:
+            items = []
+            original = getattr(run.solver, method)
+
+            def recorded(*args, **kw):
+                got = original(*args, **kw)
+                item = keep(args, kw, got)
+                if item is not None:
+                    items.append(item)
+                return got
+
+            setattr(run.solver, method, recorded)
+            run.run()
+            setattr(run.solver, method, original)
+            yield run, items
+        finally:
+            run.close()
+
+
+@pytest.mark.parametrize("N,t,T,D,snaps", [(4, 0.01, 0.1, 0.1494298, 4), (62, 0.02, 0.03, 0.0735644, 1),
+                                            (2, 0.02, 0.04, 0.0724195, 1)])
+def test_a_snap_starts_with_its_fast_modes_in_equilibrium_and_its_step_off_kept(N, t, T, D, snaps):
+    """A snap starts a little further on in strain than its last stable state, from that state's
+    prediction plus the step-off: at every snap of these runs its forces off the two softest modes
+    were 5e5 to 1e8 x the Newton tolerance (stretching and contact, rung by the dynamics for periods
+    of the slowest mode).  Solver.relaxed brings them below the Newton tolerance, the rate -> 0
+    start, while the state's parts along the two softest modes (the step-off) move by less than
+    a tenth of the kick (measured: at most 0.07)."""
+    keep = lambda args, kw, out: (args[0].copy(), args[1], out.copy())
+    with _recorded(bc.Scene(t, T, N, D, protocol=QS), "relaxed", keep) as (run, starts):
+        assert len(starts) == snaps
+        for q, eps, out in starts:
+            run.ff.set_strain(eps)
+            Q = run.solver.stiffness(out).eigenpairs(2)[1]
+
+            def fast(x, Q=Q):
+                f = run.ff.forces(x)
+                return np.max(np.abs(f - Q @ (Q.T @ f)) / run.s.ftol)
+
+            assert fast(q) > 1e4 and fast(out) < 1.0
+            assert np.max(np.abs(Q.T @ (out - q))) < 0.1 * abs(run.s.kick)
+
+
 @pytest.mark.parametrize("N,t,T,D", [(4, 0.026, 0.072, 0.1230), (62, 0.02, 0.03, 0.0735644)])
 def test_the_state_a_loss_of_stability_continues_from_is_where_the_dynamics_settles(N, t, T, D):
     """Where a run continues past a loss of stability from a stable state nearby (the
@@ -631,31 +683,19 @@ def test_the_state_a_loss_of_stability_continues_from_is_where_the_dynamics_sett
     run (8 at N = 62 (0.02, 0.03), one at N = 4 (0.026, 0.072)).  Before the settling test held
     the velocities aside, the damping's force on a creeping state could balance its forces, and
     the N = 4 run went on from a state 2e4 x the Newton tolerance away from rest."""
-    scene = bc.Scene(t, T, N, D, protocol=QS)
-    with tempfile.TemporaryDirectory() as tmp:
-        run = ContinuationRun(scene, Path(tmp), resolve(scene))
-        try:
-            found = []
-            search = run.solver.saddle_free
+    def keep(args, kw, got):  # the searches from a kicked state (away given) that found one
+        q0, eps = args[:2]
+        away = kw.get("away", args[3] if len(args) > 3 else None)
+        return None if away is None or got is None else (q0.copy(), eps, got[0].copy())
 
-            def recorded(q0, eps, radius, away=None):
-                got = search(q0, eps, radius, away)
-                if away is not None and got is not None:
-                    found.append((q0.copy(), eps, got[0].copy()))
-                return got
-
-            run.solver.saddle_free = recorded
-            run.run()
-            run.solver.saddle_free = search
-            assert len(found) >= (8 if N == 62 else 1)
-            for kicked, eps, state in found:
-                settled = run.snap(kicked, eps)
-                assert settled is not None  # it came to rest, undecided
-                travel = np.max(np.abs(state - kicked))
-                assert travel > 1e-3 * t
-                assert np.max(np.abs(settled[0] - state)) < 1e-6 * travel
-        finally:
-            run.close()
+    with _recorded(bc.Scene(t, T, N, D, protocol=QS), "saddle_free", keep) as (run, found):
+        assert len(found) >= (8 if N == 62 else 1)
+        for kicked, eps, state in found:
+            settled = run.snap(kicked, eps)
+            assert settled is not None  # it came to rest, undecided
+            travel = np.max(np.abs(state - kicked))
+            assert travel > 1e-3 * t
+            assert np.max(np.abs(settled[0] - state)) < 1e-6 * travel
 
 
 def test_a_step_leaving_the_ball_ends_on_its_surface():

@@ -103,6 +103,10 @@ GLIDE_MIN = 0.003125
 GLIDE_MIN_STEPS = 250
 GLIDE_STEPS = 2000  # implicit steps per glide at most
 FAR = 2.0  # the approach path's centre-line distance: the beams never meet
+# the snap's start: Newton iterations on every mode but the softest RELAX_HELD (and any other
+# unstable one), a fresh Hessian at each (Solver.relaxed)
+RELAX_HELD = 2
+RELAX_ITERATIONS = 3
 ABSOLUTE_MODES = 4  # the softest eigenpairs a saddle-free step computes (more where all are negative)
 # the quadrature of order 3 on the TR-BDF2 step's nodes 0, a, 1 (a = 2 - sqrt(2)): weights
 # b1 + b2 + b3 = 1, b2 a + b3 = 1/2, b2 a^2 + b3 = 1/3 (the glide's embedded error estimate)
@@ -264,6 +268,49 @@ class Solver:
             if limit is not None and np.max(np.abs(q - q0)) > limit:
                 return None
         return self._floored(q)
+
+    def relaxed(self, q: np.ndarray, eps: float) -> np.ndarray:
+        """q with its fast modes in equilibrium: the start of a snap.
+
+        A snap steps off a little further on in strain than its last stable state, from that
+        state's prediction there plus the step-off: off equilibrium in every mode, the stiff ones
+        (stretching, contact) included.  From rest there, the dynamics rings those modes, which
+        its damping (set for the slowest mode) takes periods of the slowest mode to calm, and
+        which keep the glide's implicit steps from crossing the slow start.  In the rate -> 0
+        limit the beams leave along the slow modes only, every other mode in equilibrium: this
+        is that start.  Newton iterations, a fresh Hessian at each, projected off its RELAX_HELD
+        softest eigenvectors (the step-off's two modes) and any other unstable one among the
+        SEED_MODES softest, so that the state keeps its step-off along them.  Each iteration must
+        lower the largest projected force and move the state by less than NEARBY t; q itself
+        where the first does not."""
+        ff = self.ff
+        ff.set_strain(eps)
+        k = min(SEED_MODES, len(q))
+        try:
+            f = ff.forces(q)
+            for _ in range(RELAX_ITERATIONS):
+                K = self.stiffness(q)
+                w, U = K.eigenpairs(k)
+                held = [j for j in range(k) if j < RELAX_HELD or w[j] <= 0.0]
+                if len(held) == k:
+                    return q
+                Q = U[:, held]
+                r = f - Q @ (Q.T @ f)
+                res = np.max(np.abs(r) / self.s.ftol)
+                if res < 1.0:
+                    return q
+                d = K.solve(r)
+                d -= Q @ (Q.T @ d)
+                if not np.all(np.isfinite(d)) or np.max(np.abs(d)) > NEARBY * ff.scene.t:
+                    return q
+                qn = q + d
+                fn = ff.forces(qn)
+                if not np.max(np.abs(fn - Q @ (Q.T @ fn)) / self.s.ftol) < res:
+                    return q
+                q, f = qn, fn
+        except OutsideBox:
+            pass
+        return q
 
     def round_off(self, q: np.ndarray) -> np.ndarray:
         """Each beam's force round-off at q: the largest change of a force component when every
@@ -985,7 +1032,7 @@ class ContinuationRun:
     def _snap_from(self, branch: Branch, kicked: np.ndarray, eps: float) -> Optional[str]:
         """The snap from ``kicked`` at strain eps: the outcome if it decided one, else None with
         ``branch`` moved on to the stable state it settled in."""
-        found = self.snap(kicked, eps)
+        found = self.snap(self.solver.relaxed(kicked, eps), eps)
         if found is None:
             return STATE_CODES[int(self.rows[-1][4])]
         branch.add(eps, *found)
