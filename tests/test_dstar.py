@@ -1,4 +1,5 @@
 """D* search logic on cheap stand-in outcome functions, and one real N = 2 search."""
+import numpy as np
 import pytest
 
 import beadchain as bc
@@ -132,6 +133,102 @@ def test_unclean_switch_is_reported():
     s = Searcher(evaluate, dmin=0.049, tol=1e-4, workers=4)
     with pytest.raises(SearchError, match="switch"):
         s.search(0.12)
+
+
+class VirtualWorkers:
+    """K workers on a virtual clock: a run at D takes its outcome's wall (thick, thin), for the
+    synchronous multi-section (a round takes its slowest run) and the asynchronous one (a
+    Launcher: each run ends at its own time)."""
+
+    def __init__(self, outcome, walls=(1.0, 1.0), K=2):
+        self.outcome, self.walls, self.K = outcome, dict(zip(("thick", "thin"), walls)), K
+        self.now, self.going, self.abandoned = 0.0, 0, []
+
+    def _result(self, D):
+        o = self.outcome([D])[0]
+        return dict(o, wall_s=self.walls.get(o["outcome"], 1.0))
+
+    def evaluate(self, Ds):
+        rs = [self._result(D) for D in Ds]
+        self.now += max(r["wall_s"] for r in rs) * -(-len(Ds) // self.K)
+        return rs
+
+    def start(self, D):
+        self.going += 1
+        assert self.going <= self.K  # never more runs than workers
+        r = self._result(D)
+        return [self.now + r["wall_s"], D, r, self.now]
+
+    def wait(self, handles):
+        self.now = max(self.now, min(h[0] for h in handles))
+        done = [h for h in handles if h[0] <= self.now]
+        self.going -= len(done)
+        return [(h, h[2]) for h in done]
+
+    def elapsed(self, handle):
+        return self.now - handle[3]
+
+    def abandon(self, handles):
+        self.going -= len(handles)
+        self.abandoned += [h[1] for h in handles]
+
+
+def _virtual_search(dstar, walls, asynchronous, K=2, guess=0.1440, tol=1e-4, spread=0.003):
+    vw = VirtualWorkers(standin(dstar), walls, K)
+    s = Searcher(vw.evaluate, dmin=0.049, tol=tol, workers=K, launcher=vw if asynchronous else None)
+    lo, hi = s.search(guess, spread=spread, min_step=spread)
+    assert lo < dstar <= hi and hi - lo <= tol
+    assert s.runs[lo]["outcome"] == "thick" and s.runs[hi]["outcome"] == "thin"
+    return vw.now
+
+
+@pytest.mark.parametrize("K", [2, 4])
+@pytest.mark.parametrize("guess", [0.05, 0.144, 0.4])
+@pytest.mark.parametrize("walls", [(1.0, 1.0), (0.1, 1.0), (1.0, 0.1)])
+def test_the_asynchronous_multisection_brackets_and_converges(K, guess, walls):
+    for dstar in (0.1442, 0.14401, 0.1439):
+        _virtual_search(dstar, walls, True, K=K, guess=guess, spread=0.03)
+
+
+def test_the_asynchronous_multisection_keeps_both_workers_busy_where_one_side_is_slow():
+    """Where a thin-side run takes 10x a thick-side one (the very unequal beams' thin beam snaps
+    slowly: 4.5 s against 0.45 s at N = 62 (0.01, 0.1)), the synchronous multi-section waits a
+    whole thin run each round with one worker idle; starting each run as a worker frees ends the
+    search in much less time, over D* anywhere in the first bracket.  With both sides alike it
+    is no slower."""
+    # D* across the first bracket, guess x (1 -+ 0.003), at two guesses (the bracket is 8.6 and
+    # 10.3 x tol wide: two rounds of trisection suffice for the first, the second needs three)
+    cases = [(D, g) for g in (0.144, 0.172) for D in np.linspace(0.997 * g, 1.003 * g, 41)]
+
+    def mean_wall(walls, asynchronous):
+        return np.mean([_virtual_search(D, walls, asynchronous, guess=g) for D, g in cases])
+
+    for walls in ((0.1, 1.0), (1.0, 0.1)):  # measured: 0.70 and 0.76 of the synchronous wall
+        assert mean_wall(walls, True) < 0.8 * mean_wall(walls, False)
+    assert mean_wall((1.0, 1.0), True) <= mean_wall((1.0, 1.0), False)
+
+
+def test_the_asynchronous_search_waits_only_for_a_run_inside_the_bracket():
+    """A free worker waits for a run about to end only where its result moves the bracket; a run
+    outside it (the bracket closed below it meanwhile) is not waited for.  The walls it expects
+    leave out the first round, which bears the workers' start."""
+    vw = VirtualWorkers(standin(0.1442), (1.0, 1.0))
+    s = Searcher(vw.evaluate, dmin=0.049, tol=1e-4, workers=2, launcher=vw)
+    s.seed({0.1436: dict(outcome="thick", wall_s=3.0), 0.1448: dict(outcome="thin", wall_s=3.0),
+            0.1440: dict(outcome="thick", wall_s=1.0), 0.1446: dict(outcome="thin", wall_s=1.0)})
+    assert s._walls() == (1.0, 1.0)
+    inside, outside = vw.start(0.1443), vw.start(0.1447)
+    vw.now += 0.9  # both expected to end 0.1 from now
+    assert s._soon([(inside, 0.1443)], 0.1440, 0.1446, 0.14415)
+    assert not s._soon([(outside, 0.1447)], 0.1440, 0.1446, 0.14415)
+
+
+def test_the_asynchronous_search_reports_an_unclean_pattern_and_abandons_its_runs():
+    vw = VirtualWorkers(standin(0.144, apart_at=0.144), (0.1, 1.0))
+    s = Searcher(vw.evaluate, dmin=0.049, tol=1e-4, workers=2, launcher=vw)
+    with pytest.raises(SearchError, match="apart"):
+        s.search(0.144)
+    assert vw.going == 0  # every run started was collected or abandoned
 
 
 def test_real_n2_search(tmp_path):

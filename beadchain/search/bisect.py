@@ -11,12 +11,22 @@ Rules:
   clean switch, stop the search with SearchError: such a case is reported, never turned
   into a number;
 - every round counts toward ``max_rounds``, new points or not, so every search ends.
+
+With a :class:`Launcher` (runs started one at a time and collected as they finish) and more
+than one worker, the multi-section is asynchronous: each worker, as it frees, starts the next
+distance at once instead of waiting for the round's slowest run.  A thin-side run of very
+unequal beams takes 10x a thick-side one (its thin beam snaps, slowly, at the end), so a round
+of a synchronous multi-section is mostly one worker waiting.  The next distance splits a gap
+between the bracket's ends and the distances still running (each finished run counts as a
+round) at its mid-point: the gap whose run is expected to narrow the bracket most per second
+(D* uniform in the bracket; each outcome's median wall so far), and a free worker waits for a
+run that is expected to end soon rather than start one that would not know its result.
 """
 from __future__ import annotations
 
 import math
 import os
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional, Protocol, Sequence
 
 import numpy as np
 
@@ -25,6 +35,20 @@ from .._resources import data_json
 from ..errors import ParameterError, SearchError, UncleanSwitchError
 
 OutcomeFn = Callable[[Sequence[float]], List[dict]]
+
+
+class Launcher(Protocol):
+    """Runs started one at a time: ``start(D)`` a handle; ``wait(handles)`` [(handle, result)] of
+    every run that has finished (at least one; waits for it); ``elapsed(handle)`` the seconds
+    since a run started; ``abandon(handles)`` runs whose results are no longer needed."""
+
+    def start(self, D: float): ...
+
+    def wait(self, handles) -> list: ...
+
+    def elapsed(self, handle) -> float: ...
+
+    def abandon(self, handles) -> None: ...
 
 
 def _measured_lambdas() -> dict:
@@ -78,6 +102,10 @@ def first_guess(t: float, T: float, N: int):
     return max(lam * (t + T), 0.5 * (t + T) * 1.05), 0.1
 
 
+# a free worker waits for a run going that is expected to end within this fraction of the
+# expected wall of the run it would start (see Searcher._soon)
+WAIT = 0.5
+
 TOL_MIN_REL = 1e-9  # a bracket narrower than 1e-9 of D is below what a run resolves
 
 
@@ -104,7 +132,8 @@ class Searcher:
     """Bracketing and multi-section with an outcome function that evaluates several D at once."""
 
     def __init__(self, evaluate: OutcomeFn, dmin: float, tol: float, workers: int = 1,
-                 progress: Optional[Callable[[dict], None]] = None, max_rounds: int = 60):
+                 progress: Optional[Callable[[dict], None]] = None, max_rounds: int = 60,
+                 launcher: Optional[Launcher] = None):
         check_tol(tol, dmin)
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ParameterError("workers", workers, "must be an integer >= 1")
@@ -114,6 +143,7 @@ class Searcher:
         self.K = int(workers)
         self.progress = progress
         self.max_rounds = max_rounds
+        self.launcher = launcher
         self.runs: Dict[float, dict] = {}
         self.rounds = 0
 
@@ -136,6 +166,9 @@ class Searcher:
             return
         for D, res in zip(todo, self.evaluate(todo)):
             self.runs[D] = dict(res, D=D)
+        self._report()
+
+    def _report(self):
         if self.progress is not None:
             lo, hi = self._bracket()
             self.progress(dict(round=self.rounds, runs=len(self.runs), lo=lo, hi=hi))
@@ -178,8 +211,13 @@ class Searcher:
             first = [guess]
         else:
             first = [guess * (1.0 + spread * (2.0 * i / (K - 1) - 1.0)) for i in range(K)]
+        asynchronous = self.launcher is not None and K > 1
         if not self.runs:  # runs handed in with seed() stand for the first round
-            self._eval([max(D, self.dmin) for D in first])
+            first = [max(D, self.dmin) for D in first]
+            if asynchronous:
+                self._async(first)
+            else:
+                self._eval(first)
         # ---- bracketing
         while True:
             self._check_clean()
@@ -217,9 +255,108 @@ class Searcher:
                     grow = min(2.0 * grow, 1.0)
             self._eval(sorted(set(new)))
         # ---- multi-section
+        if asynchronous:
+            return self._async([])
         while hi - lo > self.tol:
             new = [lo + (hi - lo) * (i + 1) / (K + 1) for i in range(K)]
             self._eval(new)
             self._check_clean()
             lo, hi = self._bracket()
         return lo, hi
+
+    def _async(self, first: List[float]) -> tuple:
+        """Runs with every worker busy, each started as soon as one ends: ``first``, then the
+        next distance of :meth:`_next` while one is left, until the bracket is within tol or
+        (before there is a bracket) no run is going and none is left to start: (lo, hi)."""
+        running: list = []  # (handle, D)
+        todo = [D for D in first if D not in self.runs]
+        try:
+            while True:
+                lo, hi = self._bracket()
+                if lo is not None and hi is not None and hi - lo <= self.tol:
+                    break
+                while len(running) < self.K:
+                    D = todo.pop(0) if todo else self._next(lo, hi, sorted(D for _, D in running), self.K - len(running))
+                    if D is None or (not todo and self._soon(running, lo, hi, D)):
+                        break
+                    running.append((self.launcher.start(D), D))
+                if not running:
+                    break
+                for handle, res in self.launcher.wait([h for h, _ in running]):
+                    i = next(i for i, (h, _) in enumerate(running) if h is handle)
+                    D = running.pop(i)[1]
+                    self.rounds += 1
+                    if self.rounds > self.max_rounds:
+                        raise SearchError(f"D* search did not converge in {self.max_rounds} runs (bracket [{lo}, {hi}]); "
+                                          "a --tol below the resolution of D, or no switch in reach")
+                    self.runs[D] = dict(res, D=D)
+                self._report()
+                self._check_clean()
+        finally:
+            self.launcher.abandon([h for h, _ in running])
+        return self._bracket()
+
+    def _expected(self, x: float, lo: float, hi: float) -> float:
+        """The expected wall of a run at x: thick_wall P(D* > x) + thin_wall P(D* < x), D* uniform
+        in the bracket."""
+        thick, thin = self._walls()
+        above = min(1.0, max(0.0, (hi - x) / (hi - lo)))
+        return thick * above + thin * (1.0 - above)
+
+    def _soon(self, running: list, lo: Optional[float], hi: Optional[float], D: float) -> bool:
+        """Whether a run going is expected to end within WAIT x the expected wall of a run at D:
+        then its result is waited for, and the next distance chosen knowing it (with both sides
+        alike, the runs of a round end together, and this is the synchronous multi-section)."""
+        inside = [(h, d) for h, d in running if lo is not None and hi is not None and lo < d < hi]
+        if not inside:  # (a run outside the bracket no longer moves it)
+            return False
+        left = min(self._expected(d, lo, hi) - self.launcher.elapsed(h) for h, d in inside)
+        return left < WAIT * self._expected(D, lo, hi)
+
+    def _walls(self) -> tuple:
+        """The median wall of this search's thick and of its thin runs (each the other's where
+        one has none, 1 where neither has), past its first K runs where there are others: those
+        bear the workers' start (a LAMMPS instance, the approach path: 2 s against 1 s at N = 62)."""
+        med = {}
+        runs = list(self.runs.values())
+        for o in ("thick", "thin"):
+            w = [r["wall_s"] for r in runs if r.get("outcome") == o and r.get("wall_s")]
+            later = [r["wall_s"] for r in runs[self.K:] if r.get("outcome") == o and r.get("wall_s")]
+            w = later or w
+            med[o] = float(np.median(w)) if w else None
+        thick, thin = med["thick"], med["thin"]
+        return (thick or thin or 1.0), (thin or thick or 1.0)
+
+    def _next(self, lo: Optional[float], hi: Optional[float], running: List[float], free: int) -> Optional[float]:
+        """The next distance to start, None if no gap wider than tol is left (or, without a
+        bracket, none that a run going would close).  With no run going inside the bracket and
+        every worker free: the first of K + 1 equal sections (as a round of the synchronous
+        multi-section).  Else the mid-point x of the gap (between the bracket's ends and the
+        distances running) of the largest |gap|^2 (the probability that it holds D*, |gap| /
+        (hi - lo), times the half of it a run at x removes) per expected wall of that run,
+        thick_wall P(D* > x) + thin_wall P(D* < x).  With one end only,
+        the nearest run going beyond it stands for the other (that run will most likely close
+        the bracket there); with no such run, None (the bracketing steps out, once the runs end)."""
+        if lo is None or hi is None:
+            if lo is not None:
+                beyond = [D for D in running if D > lo]
+                hi = min(beyond) if beyond else None
+            elif hi is not None:
+                beyond = [D for D in running if D < hi]
+                lo = max(beyond) if beyond else None
+            if lo is None or hi is None or hi - lo <= self.tol:
+                return None
+            return 0.5 * (lo + hi)
+        inside = [D for D in running if lo < D < hi]
+        if not inside and free == self.K:
+            return lo + (hi - lo) / (self.K + 1)
+        ends = [lo] + inside + [hi]
+        best, score = None, -math.inf
+        for a, b in zip(ends, ends[1:]):
+            if b - a <= self.tol:
+                continue
+            x = 0.5 * (a + b)
+            s = (b - a) ** 2 / self._expected(x, lo, hi)
+            if s > score:
+                best, score = x, s
+        return best

@@ -187,6 +187,8 @@ class Evaluator:
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
         self.upcoming: Callable[[float], List[Scene]] = lambda D: []
         self.paths_ahead: List[str] = []  # keys of the paths computed ahead (for tests and reports)
+        self.strays: list = []  # futures of abandoned runs still going
+        self._stray_scenes: dict = {}
 
     def _ready(self, k: str, D: float) -> bool:
         pending = self._pending.get(k)
@@ -257,35 +259,120 @@ class Evaluator:
 
         def done(j: int, r: dict):
             i = todo[j]
-            cp = r.pop("checkpoint", None)
-            if cp is not None:
-                self.checkpoints.setdefault(snap_free_key(scenes[i]), cp)
-            p = scenes[i].protocol
-            if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
-                from ..engine.numerics import resolve
+            out[i] = self._finish(scenes[i], r)
 
-                retry = scenes[i].with_protocol(eps_max=min(0.5, 2.0 * resolve(scenes[i]).eps_max))
-                r = self.store.get(retry) or _run_one(retry.to_dict())
-                r.pop("checkpoint", None)
-                self.store.put(retry, r)
-            self.store.put(scenes[i], r)
-            out[i] = r
-
+        self._reap()
         self._run_batch([scenes[i] for i in todo], done)
         out = [r if r is not None else self.store.get(s) for s, r in zip(scenes, out)]
         for s, r in zip(scenes, out):
             self.runs[(s.protocol, s.D)] = r
         return out
 
+    def _finish(self, scene: Scene, r: dict) -> dict:
+        """A run's result as the search keeps it: its checkpoint kept aside, an unresolved run
+        retried once with eps_max doubled, the result cached."""
+        cp = r.pop("checkpoint", None)
+        if cp is not None:
+            self.checkpoints.setdefault(snap_free_key(scene), cp)
+        p = scene.protocol
+        if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
+            from ..engine.numerics import resolve
+
+            retry = scene.with_protocol(eps_max=min(0.5, 2.0 * resolve(scene).eps_max))
+            r = self.store.get(retry) or _run_one(retry.to_dict())
+            r.pop("checkpoint", None)
+            self.store.put(retry, r)
+        self.store.put(scene, r)
+        return r
+
+    # ---- runs one at a time (the asynchronous multi-section of bisect.Searcher)
+    def launcher(self, p: Protocol) -> Optional["RunLauncher"]:
+        """Runs of settings ``p`` started one at a time, for :class:`Searcher`; None where runs go
+        in batches (one worker, or dynamic runs that share approach paths through the disk)."""
+        from ..engine.approach import no_disk
+
+        if self.pool is None or not (p.protocol == "quasistatic" or no_disk()):
+            return None
+        return RunLauncher(self, p)
+
+    def start(self, p: Protocol, D: float):
+        from concurrent.futures import Future
+
+        scene = self.pair.at(D, p)
+        r = self.store.get(scene)
+        if r is not None:
+            f: Future = Future()
+            f.set_result(r)
+            return scene, f, True, time.perf_counter()
+        f = self.pool.submit(_run_one, scene.to_dict(), self.checkpoints.get(snap_free_key(scene)))
+        return scene, f, False, time.perf_counter()
+
+    def wait(self, handles: list) -> list:
+        """[(handle, result)] of every run of ``handles`` that has finished (at least one)."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        done, _ = wait([h[1] for h in handles], return_when=FIRST_COMPLETED)
+        out = []
+        for handle in handles:
+            scene, f, cached, _ = handle
+            if f not in done:
+                continue
+            r = f.result() if cached else self._finish(scene, f.result())
+            self.runs[(scene.protocol, scene.D)] = r
+            out.append((handle, r))
+        return out
+
+    def abandon(self, handles: list) -> None:
+        """Runs no longer needed: their workers finish them (cached as they end, where they end
+        before the search does), or are stopped when the search closes."""
+        for scene, f, cached, _ in handles:
+            if not cached and not f.cancel():
+                self.strays.append(f)
+                self._stray_scenes[id(f)] = scene
+
+    def _reap(self) -> None:
+        """The abandoned runs that have ended: cached (a resolved outcome only; errors dropped)."""
+        for f in [f for f in self.strays if f.done()]:
+            self.strays.remove(f)
+            scene = self._stray_scenes.pop(id(f))
+            try:
+                r = f.result()
+            except Exception:
+                continue
+            r.pop("checkpoint", None)
+            if r.get("outcome") != "unresolved":
+                self.store.put(scene, r)
+
     def close(self, interrupted: bool = False):
         if self.pool is None:
             return
-        if interrupted:  # the workers' runs are abandoned: stop them now, not when they finish
+        self._reap()
+        if interrupted or self.strays:  # the workers' runs are abandoned: stop them now, not when they finish
             for proc in list(getattr(self.pool, "_processes", {}).values()):
                 proc.terminate()
             self.pool.shutdown(wait=True, cancel_futures=True)
             return
         self.pool.shutdown()
+
+
+@dataclass
+class RunLauncher:
+    """An :class:`Evaluator`'s runs of one setting, started one at a time (bisect.Launcher)."""
+
+    evaluate: Evaluator
+    protocol: Protocol
+
+    def start(self, D: float):
+        return self.evaluate.start(self.protocol, D)
+
+    def wait(self, handles) -> list:
+        return self.evaluate.wait(handles)
+
+    def elapsed(self, handle) -> float:
+        return time.perf_counter() - handle[3]
+
+    def abandon(self, handles) -> None:
+        self.evaluate.abandon(handles)
 
 
 def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = None, workers: int = 1,
@@ -350,7 +437,7 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
                  ] if verify else []
         evaluate.upcoming = lambda D: [pair.at(D, q) for q in ahead]
         searcher = Searcher(lambda Ds: evaluate([(p, D) for D in Ds]), dmin=dmin, tol=tol, workers=workers,
-                            progress=progress)
+                            progress=progress, launcher=evaluate.launcher(p))
         searcher.seed(seed)
         searchers.append(searcher)
         return searcher.search(g, s, min_step=s)
