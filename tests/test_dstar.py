@@ -231,6 +231,22 @@ def test_the_asynchronous_search_reports_an_unclean_pattern_and_abandons_its_run
     assert vw.going == 0  # every run started was collected or abandoned
 
 
+def test_a_failed_run_of_the_asynchronous_search_raises_once_the_others_are_kept(tmp_path):
+    from concurrent.futures import Future
+
+    from beadchain.search.dstar import Evaluator, RunCache
+
+    pair, p = Pair(0.026, 0.072, 2), Protocol(protocol="quasistatic")
+    ev = Evaluator(pair, RunCache(tmp_path / "runs.jsonl"), workers=1)
+    good, bad = Future(), Future()
+    good.set_result(dict(outcome="thick", eps_contact=0.01, eps_snap=0.02, wall_s=0.1, steps=1))
+    bad.set_exception(RuntimeError("a worker died"))
+    kept, lost = pair.at(0.12, p), pair.at(0.13, p)
+    with pytest.raises(RuntimeError, match="a worker died"):
+        ev.wait([(lost, bad, False, 0.0), (kept, good, False, 0.0)])
+    assert ev.store.get(kept)["outcome"] == "thick" and ev.store.get(lost) is None
+
+
 def test_real_n2_search(tmp_path):
     res = find_dstar(Pair(0.026, 0.072, 2), tol=2e-3, cache=tmp_path / "runs.jsonl", protocol=bc.Protocol())
     assert res.lo_run["outcome"] == "thick" and res.hi_run["outcome"] == "thin"

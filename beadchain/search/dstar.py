@@ -308,18 +308,25 @@ class Evaluator:
         return scene, f, False, time.perf_counter()
 
     def wait(self, handles: list) -> list:
-        """[(handle, result)] of every run of ``handles`` that has finished (at least one)."""
+        """[(handle, result)] of every run of ``handles`` that has finished (at least one).  A run
+        that failed raises its error, once the others that finished are kept."""
         from concurrent.futures import FIRST_COMPLETED, wait
 
         done, _ = wait([h[1] for h in handles], return_when=FIRST_COMPLETED)
-        out = []
+        out, error = [], None
         for handle in handles:
             scene, f, cached, _ = handle
             if f not in done:
                 continue
-            r = f.result() if cached else self._finish(scene, f.result())
+            try:
+                r = f.result() if cached else self._finish(scene, f.result())
+            except Exception as exc:
+                error = error or exc
+                continue
             self.runs[(scene.protocol, scene.D)] = r
             out.append((handle, r))
+        if error is not None:
+            raise error
         return out
 
     def abandon(self, handles: list) -> None:
