@@ -30,7 +30,8 @@ from _report import pyplot, write_markdown
 GOALS = {2: 1.0, 4: 2.0, 62: 10.0}
 RELAXED_GOAL = 20.0  # N = 62: the floor
 FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
-          "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early", "final_push", "final_rate_factor", "levels"]
+          "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early", "final_push", "final_rate_factor", "levels",
+          "dstar_spread", "repeat_dstars"]
 
 
 def goal(N: int, t: float, T: float):
@@ -78,7 +79,7 @@ def main():
             for k in ("dstar", "err", "lambda", "wall_s", "wall_min", "wall_max", "t", "T", "ratio"):
                 r[k] = float(r[k])
             r["N"], r["runs"] = int(r["N"]), int(r["runs"])
-            for k in ("ref_dstar", "diff_ref", "goal_s", "full_over_early"):  # may be empty
+            for k in ("ref_dstar", "diff_ref", "goal_s", "full_over_early", "dstar_spread"):  # may be empty
                 r[k] = float(r[k]) if r.get(k) else None
         with open(csv_path, "w", newline="") as fh:  # with FIELDS as header, so new rows append to it
             wr = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
@@ -89,6 +90,7 @@ def main():
         if (N, t, T) in done:
             continue
         walls = {m: [] for m, _ in modes}
+        found = {m: [] for m, _ in modes}  # each repeat's (D*, err): on 2 workers they can differ
         last = {}
         for _ in range(args.repeat):
             for mode, early in modes:  # alternating: both see the same machine load
@@ -96,6 +98,7 @@ def main():
                                    args.tol, args.workers,
                                    decide_early=early)  # nothing reused between repeats
                 walls[mode].append(res.wall_s)
+                found[mode].append((res.dstar, res.err))
                 last[mode] = res
                 print(f"N={N} ({t}, {T}) {mode}: D*={res.dstar:.6f} +- {res.err:.1e} {res.status} "
                       f"runs={len(res.runs)} wall={res.wall_s:.1f} s", flush=True)
@@ -112,7 +115,9 @@ def main():
                             full_over_early=(statistics.median(walls["full"]) / statistics.median(walls["early"])
                                              if "full" in walls else None),
                             final_push=res.protocol["push"], final_rate_factor=res.protocol["rate_factor"],
-                            levels=len(res.levels)))
+                            levels=len(res.levels),
+                            dstar_spread=max(d for d, _ in found[mode]) - min(d for d, _ in found[mode]),
+                            repeat_dstars="; ".join(f"{d:.7f} ({e:.1e})" for d, e in found[mode])))
         with open(out / "bench_dstar.jsonl", "a") as fh:  # the final bracket and settings (scripts/dt_check.py)
             for mode, _ in modes:
                 res = last[mode]
@@ -125,17 +130,20 @@ def main():
     lines = [f"tol = {args.tol}, protocol = {args.protocol}, workers = {args.workers}, {os.cpu_count()} cores, "
              f"median of {args.repeat} fresh searches. Goal: N = 2 <= 1 s, N = 4 <= 2 s, N = 62 <= 10 s "
              f"({RELAXED_GOAL:g} s the floor). `ref`: the pair's slow converged dynamic search "
-             "(regimes.csv), where there is one.", "",
-             "| N | t | T | T/t | mode | D* | err (measured) | status | runs | median wall s (min-max) | "
+             "(regimes.csv), where there is one. D* and err are the last repeat's; on two workers or more "
+             "a repeat can end on another bracket, and `spread` is max - min of the repeats' D* "
+             "(bench_dstar.csv: `repeat_dstars`).", "",
+             "| N | t | T | T/t | mode | D* | err (measured) | spread | status | runs | median wall s (min-max) | "
              "full / early | goal s | met | ref D* | D* - ref |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = f"{r['full_over_early']:.2f}" if r["full_over_early"] else "-"
         met = {1: "yes", 0: "no"}.get(int(r["meets_goal"]) if r.get("meets_goal") not in (None, "") else None, "-")
         ref = f"{r['ref_dstar']:.6f}" if r.get("ref_dstar") is not None else "-"
         diff = f"{r['diff_ref']:+.1e}" if r.get("diff_ref") is not None else "-"
+        spread = f"{r['dstar_spread']:.1e}" if r.get("dstar_spread") is not None else "-"
         lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['T'] / r['t']:.3g} | {r['mode']} | {r['dstar']:.6f} | "
-                     f"{r['err']:.1e} | {r['status']} | {r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-"
+                     f"{r['err']:.1e} | {spread} | {r['status']} | {r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-"
                      f"{r['wall_max']:.1f}) | {ratio} | {r['goal_s'] if r['goal_s'] else '-'} | {met} | {ref} | {diff} |")
     write_markdown(out / "bench_dstar.md", lines)
     plt = pyplot()

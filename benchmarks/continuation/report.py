@@ -6,7 +6,8 @@
 
 Writes regimes_qs.md and regimes_qs.png beside the CSV.  ``--from-bench`` first writes the CSV from
 a ``scripts/bench_dstar.py --pairs-from data/results/regimes.csv`` table (its median wall of the
-repeats, its D* and err, which every repeat shares), with the references of data/results/regimes.csv.
+repeats, the last repeat's D* and err: on two workers a repeat can end on another bracket, the
+bench's ``dstar_spread``), with the references of data/results/regimes.csv.
 """
 import argparse
 import csv
