@@ -10,6 +10,7 @@ to send a worker SIGTERM when its parent goes, however it goes.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -24,11 +25,30 @@ def _raise(signum, frame):
     raise Terminated(f"terminated by signal {signum}")
 
 
+_tasks = 0  # the tasks this worker process is running (see task)
+_quiet_when_idle = False
+
+
+@contextlib.contextmanager
+def task():
+    """A pool worker's task: a SIGTERM outside every task (a worker waiting for one) ends the
+    worker quietly, where die_with_parent(quiet_when_idle=True) set it up."""
+    global _tasks
+    _tasks += 1
+    try:
+        yield
+    finally:
+        _tasks -= 1
+
+
 def _raise_once(signum, frame):
     """A worker's SIGTERM: raised once; later ones are ignored, so that the clean-up the first
     started (a run's temporary folder) is not cut short by a second (the pool's terminate of a
-    broken pool, or the parent's death)."""
+    broken pool, or the parent's death).  A worker between tasks has nothing of its own to clean
+    up: it exits (SystemExit, which multiprocessing ends without a traceback)."""
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if _quiet_when_idle and not _tasks:
+        raise SystemExit(0)
     _raise(signum, frame)
 
 
@@ -38,10 +58,13 @@ def terminate_as_interrupt() -> None:
         signal.signal(signal.SIGTERM, _raise)
 
 
-def die_with_parent() -> None:
+def die_with_parent(quiet_when_idle: bool = False) -> None:
     """Initializer of a pool's worker processes: SIGTERM when the parent dies (Linux), raised as
     :class:`Terminated` in the worker too (once: see _raise_once), so that its run's temporary
-    folder goes with it."""
+    folder goes with it.  ``quiet_when_idle``: a SIGTERM between the worker's tasks (each in a
+    :func:`task`) ends it without a traceback (a search that stops runs it no longer needs)."""
+    global _quiet_when_idle
+    _quiet_when_idle = bool(quiet_when_idle)
     signal.signal(signal.SIGTERM, _raise_once)
     if sys.platform.startswith("linux"):
         import ctypes

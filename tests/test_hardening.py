@@ -572,6 +572,44 @@ except Terminated:
     assert not list(tmp_path.glob("beadchain-*"))
 
 
+def _sleep_in_a_task(seconds):
+    import time
+
+    from beadchain.interrupts import task
+
+    with task():
+        time.sleep(seconds)
+    return seconds
+
+
+def test_d11_a_pool_stopped_with_a_run_going_prints_no_traceback(tmp_path):
+    """A search that no longer needs a run still going stops its pool (Evaluator.close): the worker
+    in the run unwinds it (its error goes back to the pool, as a task's), and the idle worker,
+    waiting for a task, ends quietly instead of printing the traceback of a Terminated."""
+    import subprocess
+    import sys
+
+    code = """
+import time
+from concurrent.futures import ProcessPoolExecutor
+from beadchain.interrupts import die_with_parent
+from test_hardening import _sleep_in_a_task
+pool = ProcessPoolExecutor(max_workers=2, initializer=die_with_parent, initargs=(True,))
+assert pool.submit(_sleep_in_a_task, 0.0).result() == 0.0
+running = pool.submit(_sleep_in_a_task, 60.0)
+time.sleep(1.0)  # both workers up: one in its task, one waiting
+for proc in list(pool._processes.values()):
+    proc.terminate()
+pool.shutdown(wait=True, cancel_futures=True)
+print("stopped")
+"""
+    here = os.path.dirname(os.path.abspath(__file__))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=here,
+                         env=dict(os.environ, PYTHONPATH=here))
+    assert "stopped" in out.stdout, out.stderr
+    assert "Traceback" not in out.stderr, out.stderr
+
+
 def test_d11_sigterm_of_a_dumping_run_leaves_nothing(tmp_path):
     import subprocess
     import sys

@@ -101,11 +101,13 @@ def _run_one(scene_dict: dict, resume: Optional[dict] = None) -> dict:
     its own back under "checkpoint", which the search keeps in memory and never caches."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..engine.runner import LammpsRunner
+    from ..interrupts import task
 
     scene = Scene.from_dict(scene_dict)
     runner = LammpsRunner(reuse_approach=True, resume=resume)
     try:
-        res = runner.run(scene)
+        with task():
+            res = runner.run(scene)
     except ContactRegimeError as exc:
         return dict(outcome="contact-regime", eps_contact=None, eps_snap=None, wall_s=0.0, steps=0, message=str(exc))
     loose = {"diagnostics": res.diagnostics} if res.diagnostics else {}
@@ -128,9 +130,11 @@ def _prepare_approach(scene_dict: dict) -> bool:
     that failed (the run itself then reports why)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..engine.approach import approach_for
+    from ..interrupts import task
 
     try:
-        approach_for(Scene.from_dict(scene_dict))
+        with task():
+            approach_for(Scene.from_dict(scene_dict))
     except Exception:  # the run that needs it raises the explained error
         return False
     return True
@@ -178,7 +182,8 @@ class Evaluator:
         self.workers = workers
         from ..interrupts import die_with_parent
 
-        self.pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent) if workers > 1 else None
+        self.pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent,
+                                        initargs=(True,)) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
         # snap_free_key -> the first snap's checkpoint of a run of this search: a run that differs
         # only in the damping (the damping checks) starts there (memory only: never cached)
