@@ -295,17 +295,16 @@ class Solver:
                 if len(held) == k:
                     return q
                 Q = U[:, held]
-                r = f - Q @ (Q.T @ f)
+                r = without(f, Q)
                 res = np.max(np.abs(r) / self.s.ftol)
                 if res < 1.0:
                     return q
-                d = K.solve(r)
-                d -= Q @ (Q.T @ d)
+                d = without(K.solve(r), Q)
                 if not np.all(np.isfinite(d)) or np.max(np.abs(d)) > NEARBY * ff.scene.t:
                     return q
                 qn = q + d
                 fn = ff.forces(qn)
-                if not np.max(np.abs(fn - Q @ (Q.T @ fn)) / self.s.ftol) < res:
+                if not np.max(np.abs(without(fn, Q)) / self.s.ftol) < res:
                     return q
                 q, f = qn, fn
         except OutsideBox:
@@ -465,6 +464,11 @@ def to_surface(d: np.ndarray, dq: np.ndarray, radius: float) -> float:
     return float(max(0.0, np.min((np.sign(sq) * radius - dd) / sq)))
 
 
+def without(x: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """x less its parts along the orthonormal columns of V."""
+    return x - V @ (V.T @ x)
+
+
 def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES, K: Optional[Stiffness] = None):
     """|H|^-1 f, |H| the matrix of H's eigenvectors with the absolute values of its eigenvalues
     (the saddle-free Newton step), and the softest eigenpairs (w, V) found on the way.
@@ -482,10 +486,8 @@ def absolute_solve(H: np.ndarray, f: np.ndarray, k: int = ABSOLUTE_MODES, K: Opt
         if w[-1] > 0 and np.min(np.abs(w)) > 1e-12 * np.max(np.abs(np.diag(H))):
             neg = w < 0
             Vn = V[:, neg]
-            if banded:
-                def off(x):  # x without its parts along the negative modes
-                    return x - Vn @ (Vn.T @ x)
-                return w, V, off(K.solve(off(f))) + Vn @ ((Vn.T @ f) / np.abs(w[neg]))
+            if banded:  # (H^-1 off the negative modes)
+                return w, V, without(K.solve(without(f, Vn)), Vn) + Vn @ ((Vn.T @ f) / np.abs(w[neg]))
             try:
                 cho = scipy.linalg.cho_factor(H + (Vn * (-2.0 * w[neg])) @ Vn.T, check_finite=False)
             except np.linalg.LinAlgError:
@@ -1400,12 +1402,16 @@ class ContinuationRun:
         b1, b2, b3 = TRBDF2_QUADRATURE
         eq = h * (b1 * v + b2 * vg + b3 * v1) - (q1 - q)
         ev = h * (b1 * (acc - g * v) + b2 * ag + b3 * (v1 - bv) / d) - (v1 - v)
-        c = d * d / (1.0 + g * d)
-        A = self._glide_A[c]
+        A = self._glide_A[self._shift(d)]  # the stages' own M + c K
         for _ in range(FILTERS):
             xq = A.solve(self.mass * (eq + d * ev / (1.0 + g * d)))
             eq, ev = xq, (xq - eq) / d
         return q1, v1, eq
+
+    def _shift(self, d: float) -> float:
+        """c = d^2 / (1 + gamma d) of an implicit stage with step d (see _stage), by which the
+        glide keeps its factorisations of M + c K."""
+        return d * d / (1.0 + self.s.gamma * d)
 
     def _stage(self, bq: np.ndarray, bv: np.ndarray, d: float) -> Optional[np.ndarray]:
         """The implicit stage y = b + d F(y): q = bq + d v, v = bv + d (M^-1 f(q) - gamma v), that is
@@ -1414,7 +1420,7 @@ class ContinuationRun:
         more with a fresh one where they do not, to the Newton tolerance, or to FLOOR x the forces'
         round-off where they stall (Solver._at_round_off): q, or None where neither converges."""
         g = self.s.gamma
-        c = d * d / (1.0 + g * d)
+        c = self._shift(d)
         pred = bq + d * bv / (1.0 + g * d)
         for fresh in (False, True):
             if self._glide_K is None or fresh:
