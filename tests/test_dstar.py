@@ -234,7 +234,7 @@ def test_the_asynchronous_search_reports_an_unclean_pattern_and_abandons_its_run
 def test_a_failed_run_of_the_asynchronous_search_raises_once_the_others_are_kept(tmp_path):
     from concurrent.futures import Future
 
-    from beadchain.search.dstar import Evaluator, RunCache
+    from beadchain.search.dstar import Evaluator, RunCache, Running
 
     pair, p = Pair(0.026, 0.072, 2), Protocol(protocol="quasistatic")
     ev = Evaluator(pair, RunCache(tmp_path / "runs.jsonl"), workers=1)
@@ -243,7 +243,7 @@ def test_a_failed_run_of_the_asynchronous_search_raises_once_the_others_are_kept
     bad.set_exception(RuntimeError("a worker died"))
     kept, lost = pair.at(0.12, p), pair.at(0.13, p)
     with pytest.raises(RuntimeError, match="a worker died"):
-        ev.wait([(lost, bad, False, 0.0), (kept, good, False, 0.0)])
+        ev.wait([Running(lost, bad, False, 0.0), Running(kept, good, False, 0.0)])
     assert ev.store.get(kept)["outcome"] == "thick" and ev.store.get(lost) is None
 
 

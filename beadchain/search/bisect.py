@@ -156,17 +156,21 @@ class Searcher:
     def _eval(self, Ds: Sequence[float]) -> None:
         # every call is a round, new points or not: a search whose new points coincide with old
         # ones (a tolerance below the floating-point spacing) still ends
-        self.rounds += 1
-        if self.rounds > self.max_rounds:
-            lo, hi = self._bracket()
-            raise SearchError(f"D* search did not converge in {self.max_rounds} rounds (bracket [{lo}, {hi}]); "
-                              "a --tol below the resolution of D, or no switch in reach")
+        self._count("rounds")
         todo = [D for D in Ds if D not in self.runs]
         if not todo:
             return
         for D, res in zip(todo, self.evaluate(todo)):
             self.runs[D] = dict(res, D=D)
         self._report()
+
+    def _count(self, unit: str) -> None:
+        """One more round (of the asynchronous search: one more run); past max_rounds, SearchError."""
+        self.rounds += 1
+        if self.rounds > self.max_rounds:
+            lo, hi = self._bracket()
+            raise SearchError(f"D* search did not converge in {self.max_rounds} {unit} (bracket [{lo}, {hi}]); "
+                              "a --tol below the resolution of D, or no switch in reach")
 
     def _report(self):
         if self.progress is not None:
@@ -285,10 +289,7 @@ class Searcher:
                 for handle, res in self.launcher.wait([h for h, _ in running]):
                     i = next(i for i, (h, _) in enumerate(running) if h is handle)
                     D = running.pop(i)[1]
-                    self.rounds += 1
-                    if self.rounds > self.max_rounds:
-                        raise SearchError(f"D* search did not converge in {self.max_rounds} runs (bracket [{lo}, {hi}]); "
-                                          "a --tol below the resolution of D, or no switch in reach")
+                    self._count("runs")
                     self.runs[D] = dict(res, D=D)
                 self._report()
                 self._check_clean()
@@ -307,7 +308,9 @@ class Searcher:
         """Whether a run going is expected to end within WAIT x the expected wall of a run at D:
         then its result is waited for, and the next distance chosen knowing it (with both sides
         alike, the runs of a round end together, and this is the synchronous multi-section)."""
-        inside = [(h, d) for h, d in running if lo is not None and hi is not None and lo < d < hi]
+        if lo is None or hi is None:
+            return False
+        inside = [(h, d) for h, d in running if lo < d < hi]
         if not inside:  # (a run outside the bracket no longer moves it)
             return False
         left = min(self._expected(d, lo, hi) - self.launcher.elapsed(h) for h, d in inside)

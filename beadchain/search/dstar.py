@@ -10,11 +10,11 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Callable, List, Optional, Sequence, Tuple
+from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 
 from ..model import theory
 from .convergence import converge, variants
@@ -192,8 +192,7 @@ class Evaluator:
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
         self.upcoming: Callable[[float], List[Scene]] = lambda D: []
         self.paths_ahead: List[str] = []  # keys of the paths computed ahead (for tests and reports)
-        self.strays: list = []  # futures of abandoned runs still going
-        self._stray_scenes: dict = {}
+        self.strays: dict = {}  # future -> scene of the abandoned runs still going
 
     def _ready(self, k: str, D: float) -> bool:
         pending = self._pending.get(k)
@@ -300,35 +299,34 @@ class Evaluator:
             return None
         return RunLauncher(self, p)
 
-    def start(self, p: Protocol, D: float):
-        from concurrent.futures import Future
-
+    def start(self, p: Protocol, D: float) -> "Running":
         scene = self.pair.at(D, p)
         r = self.store.get(scene)
         if r is not None:
             f: Future = Future()
             f.set_result(r)
-            return scene, f, True, time.perf_counter()
+            return Running(scene, f, True, time.perf_counter())
         f = self.pool.submit(_run_one, scene.to_dict(), self.checkpoints.get(snap_free_key(scene)))
-        return scene, f, False, time.perf_counter()
+        return Running(scene, f, False, time.perf_counter())
 
     def wait(self, handles: list) -> list:
         """[(handle, result)] of every run of ``handles`` that has finished (at least one).  A run
         that failed raises its error, once the others that finished are kept."""
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        done, _ = wait([h[1] for h in handles], return_when=FIRST_COMPLETED)
+        done, _ = wait([h.future for h in handles], return_when=FIRST_COMPLETED)
         out, error = [], None
         for handle in handles:
-            scene, f, cached, _ = handle
-            if f not in done:
+            if handle.future not in done:
                 continue
             try:
-                r = f.result() if cached else self._finish(scene, f.result())
+                r = handle.future.result()
+                if not handle.cached:
+                    r = self._finish(handle.scene, r)
             except Exception as exc:
                 error = error or exc
                 continue
-            self.runs[(scene.protocol, scene.D)] = r
+            self.runs[(handle.scene.protocol, handle.scene.D)] = r
             out.append((handle, r))
         if error is not None:
             raise error
@@ -337,16 +335,14 @@ class Evaluator:
     def abandon(self, handles: list) -> None:
         """Runs no longer needed: their workers finish them (cached as they end, where they end
         before the search does), or are stopped when the search closes."""
-        for scene, f, cached, _ in handles:
-            if not cached and not f.cancel():
-                self.strays.append(f)
-                self._stray_scenes[id(f)] = scene
+        for h in handles:
+            if not h.cached and not h.future.cancel():
+                self.strays[h.future] = h.scene
 
     def _reap(self) -> None:
         """The abandoned runs that have ended: cached (a resolved outcome only; errors dropped)."""
         for f in [f for f in self.strays if f.done()]:
-            self.strays.remove(f)
-            scene = self._stray_scenes.pop(id(f))
+            scene = self.strays.pop(f)
             try:
                 r = f.result()
             except Exception:
@@ -367,6 +363,15 @@ class Evaluator:
         self.pool.shutdown()
 
 
+class Running(NamedTuple):
+    """A run an :class:`Evaluator` started (``cached``: its result was in the cache)."""
+
+    scene: Scene
+    future: Future
+    cached: bool
+    started: float  # time.perf_counter() at its start
+
+
 @dataclass
 class RunLauncher:
     """An :class:`Evaluator`'s runs of one setting, started one at a time (bisect.Launcher)."""
@@ -380,8 +385,8 @@ class RunLauncher:
     def wait(self, handles) -> list:
         return self.evaluate.wait(handles)
 
-    def elapsed(self, handle) -> float:
-        return time.perf_counter() - handle[3]
+    def elapsed(self, handle: Running) -> float:
+        return time.perf_counter() - handle.started
 
     def abandon(self, handles) -> None:
         self.evaluate.abandon(handles)
