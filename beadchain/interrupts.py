@@ -32,11 +32,19 @@ _quiet_when_idle = False
 @contextlib.contextmanager
 def task():
     """A pool worker's task: a SIGTERM outside every task (a worker waiting for one) ends the
-    worker quietly, where die_with_parent(quiet_when_idle=True) set it up."""
+    worker quietly, and so does one that unwinds a task, once it has, where
+    die_with_parent(quiet_when_idle=True) set it up."""
     global _tasks
     _tasks += 1
     try:
         yield
+    except Terminated:
+        if _quiet_when_idle:
+            # the task is unwound (its folders removed) and the worker is being stopped: going
+            # back for another task would read a queue that the pool's tear-down closes under it,
+            # and print that traceback
+            os._exit(0)
+        raise
     finally:
         _tasks -= 1
 
