@@ -109,12 +109,18 @@ def test_quasistatic_dump_inspected_gives_the_runs_outcome(tmp_path):
     first = int(np.nonzero(res.series[:, 3] > 0)[0][0])
     assert res.eps_contact <= res.series[first, 0] <= res.eps_contact + 20 * res.numerics["check_strain"]
     assert d["frame_contact"] in (first, first + 1)
-    # eps_s is interpolated between the two frames around the crossing; MDAnalysis's float32
-    # coordinates (6e-8 relative) move it by far less than a thousandth of that interval
+    # eps_s is interpolated between the two frames around the crossing of the thick beam's
+    # deflection; MDAnalysis's float32 coordinates (a few ulps of the largest, |x| <= D) move it by
+    # at most that rounding over the deflection's change between the frames, times their interval
     eps = np.asarray(traj.eps)
     i = int(np.searchsorted(eps, res.eps_snap)) - 1
     span = eps[min(i + 1, len(eps) - 1)] - eps[max(i, 0)]
-    assert span > 0 and abs(d["eps_snap"] - res.eps_snap) <= 1e-3 * span
+    j = int(np.searchsorted(res.series[:, 0], res.eps_snap))
+    change = abs(res.series[j, 2] - res.series[j - 1, 2])
+    ulp = float(np.spacing(np.float32(res.scene.D)))
+    assert span > 0 and change > 0
+    assert abs(d["eps_snap"] - res.eps_snap) <= 4.0 * ulp / change * span
+    assert abs(d["eps_snap"] - res.eps_snap) <= 0.01 * span
     assert len(traj.eps) == len(res.series) and np.all(np.diff(traj.eps) >= 0)
 
 

@@ -54,11 +54,11 @@ from . import band
 from .forcefield import LammpsForceField, OutsideBox, forget_copies
 from .inputs import write_frame
 from .linear import LinearMotion
-from .numerics import Numerics, qs_check_strain
+from .numerics import QS_MAX_STEP, Numerics, qs_check_strain
 from .result import STATE_CODES
 
-# the largest strain step, in units of check_strain, after contact and before it
-MAX_STEP = 400
+# the largest strain step, in units of check_strain, after contact (see numerics.QS_MAX_STEP) and before it
+MAX_STEP = QS_MAX_STEP
 MAX_STEP_APPROACH = 4000
 FIRST_STEP = 16  # the first step after a start or an event, in units of check_strain
 NEWTON_ITERATIONS = 8  # Newton iterations per strain step before the step is halved

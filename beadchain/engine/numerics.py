@@ -73,7 +73,13 @@ MAX_RUN_STEPS = 1e10  # beyond this a run takes days, and LAMMPS's step counters
 # about 1.5 us; N = 62: 130 atoms, about 10.5 us)
 COST_PER_STEP = (0.8e-6, 0.075e-6)
 RATE_FACTOR_MAX = 1.0  # the fastest loading accepted, in rate_factor units
-QS_CHECK_STRAIN_MAX = 2.5e-4  # quasi-static: check_strain at most this x xi_N (t + T)^2 (largest step 0.1 x that)
+# quasi-static: the largest strain step, in units of check_strain after contact.  1600 against 400 before:
+# the same outcome at all 82 runs at D* -+ 2e-5 of the 41 regime pairs, and the same kinds of event at 77
+# (at the other five a snap and its re-snap at the next strain step merged or split, as in
+# glide_check.py); N = 2 runs 0.55-0.83x the wall, N = 4 and 62 within this machine's noise
+QS_MAX_STEP = 1600
+QS_LARGEST_STEP = 0.1  # ... at most this x xi_N (t + T)^2: a larger step jumps between branches
+QS_CHECK_STRAIN_MAX = QS_LARGEST_STEP / QS_MAX_STEP  # so check_strain at most this x xi_N (t + T)^2
 
 
 def qs_strain_scale(t: float, T: float, N: int) -> float:
@@ -167,11 +173,11 @@ def resolve(scene: Scene) -> Numerics:
     if p.check_strain is not None:
         check_strain = p.check_strain
         if p.protocol == "quasistatic" and not check_strain <= QS_CHECK_STRAIN_MAX * qs_scale:
-            # the largest strain step is continuation.MAX_STEP x this: it must stay well inside the
+            # the largest strain step is QS_MAX_STEP x this: it must stay well inside the
             # branches' curvature, or a step jumps between branches
             raise ParameterError("check_strain", check_strain, f"quasi-static: must be at most {QS_CHECK_STRAIN_MAX:g} x "
                                  f"xi_N (t + T)^2 = {QS_CHECK_STRAIN_MAX * qs_scale:.3g} (the strain to which "
-                                 "events are located; the largest step is 400 x it)")
+                                 f"events are located; the largest step is {QS_MAX_STEP} x it)")
         if p.protocol == "dynamic" and not check_strain <= eb_thin / 10.0:
             raise ParameterError("check_strain", check_strain, f"dynamic: must be at most eps_b(t) / 10 = {eb_thin / 10:.3g} "
                                  "(the strain between the run's checks of its outcome)")

@@ -115,7 +115,7 @@ class Protocol:
         equilibria, :mod:`beadchain.engine.continuation`; its check_strain, default 2.5e-5 x
         the pair's strain scale xi_N (t + T)^2 (the Bellini truss's pitchfork strain), is the
         strain to which contact and losses of stability are located; the largest strain step
-        is 400 x it).
+        is 1600 x it).
     force_tol
         quasi-static only: Newton's method stops when every force component on a free
         node is below force_tol times the force per node that bends its beam by its thickness.
