@@ -123,7 +123,10 @@ SWEEP = [sys.executable, "-m", "beadchain.cli", "sweep", "--N", "2", "--grid", "
 
 def test_local_cluster_sweep_resumes_after_kill(tmp_path):
     db = tmp_path / "sweep.sqlite"
-    env = dict(os.environ, BEADCHAIN_CACHE=str(tmp_path / "cache"))
+    # the run folders of the workers killed below (a kill -9 leaves them) go in this test's folder
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    env = dict(os.environ, BEADCHAIN_CACHE=str(tmp_path / "cache"), TMPDIR=str(scratch))
     cmd = SWEEP + ["--db", str(db), "--cache", str(tmp_path / "runs.jsonl")]
     # first: kill -9 the whole sweep (and its workers) once one task is in the database
     p = subprocess.Popen(cmd, env=env, start_new_session=True)
