@@ -297,10 +297,11 @@ class Searcher:
             self.launcher.abandon([h for h, _ in running])
         return self._bracket()
 
-    def _expected(self, x: float, lo: float, hi: float) -> float:
+    @staticmethod
+    def _expected(x: float, lo: float, hi: float, walls: tuple) -> float:
         """The expected wall of a run at x: thick_wall P(D* > x) + thin_wall P(D* < x), D* uniform
-        in the bracket."""
-        thick, thin = self._walls()
+        in the bracket (``walls``: (thick_wall, thin_wall), see _walls)."""
+        thick, thin = walls
         above = min(1.0, max(0.0, (hi - x) / (hi - lo)))
         return thick * above + thin * (1.0 - above)
 
@@ -313,8 +314,9 @@ class Searcher:
         inside = [(h, d) for h, d in running if lo < d < hi]
         if not inside:  # (a run outside the bracket no longer moves it)
             return False
-        left = min(self._expected(d, lo, hi) - self.launcher.elapsed(h) for h, d in inside)
-        return left < WAIT * self._expected(D, lo, hi)
+        walls = self._walls()
+        left = min(self._expected(d, lo, hi, walls) - self.launcher.elapsed(h) for h, d in inside)
+        return left < WAIT * self._expected(D, lo, hi, walls)
 
     def _walls(self) -> tuple:
         """The median wall of this search's thick and of its thin runs (each the other's where
@@ -354,12 +356,13 @@ class Searcher:
         if not inside and free == self.K:
             return lo + (hi - lo) / (self.K + 1)
         ends = [lo] + inside + [hi]
+        walls = self._walls()
         best, score = None, -math.inf
         for a, b in zip(ends, ends[1:]):
             if b - a <= self.tol:
                 continue
             x = 0.5 * (a + b)
-            s = (b - a) ** 2 / self._expected(x, lo, hi)
+            s = (b - a) ** 2 / self._expected(x, lo, hi, walls)
             if s > score:
                 best, score = x, s
         return best
