@@ -75,8 +75,8 @@ COST_PER_STEP = (0.8e-6, 0.075e-6)
 RATE_FACTOR_MAX = 1.0  # the fastest loading accepted, in rate_factor units
 # quasi-static: the largest strain step, in units of check_strain after contact.  1600 against 400 before
 # (benchmarks/continuation/max_step.py): the same outcome at all 82 runs at D* -+ 2e-5 of the 41 regime
-# pairs, the same kinds of event at 78 (at the other four a snap and its re-snap at the next strain
-# step merged or split, as in glide_check.py); N = 2 runs 0.60-0.82x the wall, N = 4 and 62 a median 0.98x
+# pairs, the same kinds of event at 78 and at all 82 once a re-snap at the next strain step is merged
+# (as glide_check.py merges them); N = 2 runs a median 0.73x the wall, N = 4 and 62 0.97x and 0.99x
 QS_MAX_STEP = 1600
 QS_LARGEST_STEP = 0.1  # ... at most this x xi_N (t + T)^2: a larger step jumps between branches
 QS_CHECK_STRAIN_MAX = QS_LARGEST_STEP / QS_MAX_STEP  # so check_strain at most this x xi_N (t + T)^2
