@@ -319,40 +319,82 @@ def _qs_run(scene, resume=None):
             run.close()
 
 
+CHECK_SETTINGS = (dict(damping_ratio=0.25), dict(damping_ratio=1.0), dict(kick=1e-5))
+
+
 @pytest.mark.parametrize("N,t,T,D", [(4, 0.026, 0.072, 0.1233), (62, 0.02, 0.03, 0.0739)])
-def test_a_run_resumed_at_the_first_snap_equals_the_full_run(N, t, T, D):
-    """Nothing before the first snap depends on the snap's damping: a run at the damping x 2 and
-    / 2, started from the default run's checkpoint (taken through JSON, as a search holds it),
-    gives the series of the full run at that damping, sample for sample, with fewer force calls."""
+def test_a_run_resumed_from_the_record_of_events_follows_its_own_path(N, t, T, D, monkeypatch):
+    """Nothing between two events depends on the kick or the snap's damping.  A run at the damping
+    x 2 and / 2, and at the kick / 10, started from the default run's record of its events (taken
+    through JSON, as a search holds it) without taking the record's path anywhere (MERGE < 0),
+    gives the series of the full run at its settings, sample for sample, with fewer force calls:
+    the record restores each event's start bit for bit."""
     import json
+
+    from beadchain.engine import continuation
 
     base = _qs_run(bc.Scene(t, T, N, D, protocol=QS))
     cp = json.loads(json.dumps(base[2]))
-    assert cp is not None and cp["eps"] > base[0][1]  # the first snap comes after contact
-    for ratio in (0.25, 1.0):
-        scene = bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic", damping_ratio=ratio))
+    assert cp is not None and cp["marks"][0]["eps"] >= base[0][1]  # the first event: at contact or after
+    monkeypatch.setattr(continuation, "MERGE", -1.0)
+    for kw in CHECK_SETTINGS:
+        scene = bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic", **kw))
         full, resumed = _qs_run(scene), _qs_run(scene, resume=cp)
         assert resumed[0] == full[0]
         assert resumed[1].shape == full[1].shape and np.array_equal(resumed[1], full[1])
-        assert resumed[3]["resumed_at"]["eps"] == cp["eps"]
+        assert resumed[3]["resumed_at"]["eps"] == cp["marks"][0]["eps"] and resumed[3]["merged_at"] == []
         assert resumed[3]["force_calls"] < full[3]["force_calls"]
         assert [e["kind"] for e in resumed[3]["events"]] == [e["kind"] for e in full[3]["events"]]
 
 
-def test_a_checkpoint_of_another_scene_is_refused():
-    """A checkpoint holds a state of one scene's free coordinates: one of another N is refused by
-    name, before anything runs."""
+def _first_decided(series: np.ndarray) -> float:
+    """The strain of a run's first state whose outcome is decided."""
+    return float(series[np.nonzero(series[:, 4])[0][0], 0])
+
+
+@pytest.mark.parametrize("N,t,T,D", [(4, 0.01, 0.1, 0.1494547), (62, 0.02, 0.03, 0.0739)])
+def test_a_run_that_takes_the_records_path_gives_the_full_runs_events(N, t, T, D):
+    """Where a resumed run reaches the record's state after an event (within MERGE x its kick), it
+    takes the record's path to the next event.  At the kick and damping checks of a thin-side run
+    with nine events (N = 4, T/t = 10) and of one at N = 62, it gives the full run's outcome, its
+    events (kinds, and strains within the event tolerance) and its snap strain, with fewer force
+    calls.  At N = 4 it takes the record's path after most events."""
+    import json
+
+    base = _qs_run(bc.Scene(t, T, N, D, protocol=QS))
+    cp = json.loads(json.dumps(base[2]))
+    merged = 0
+    for kw in CHECK_SETTINGS:
+        scene = bc.Scene(t, T, N, D, protocol=bc.Protocol(protocol="quasistatic", **kw))
+        full, resumed = _qs_run(scene), _qs_run(scene, resume=cp)
+        tol = resolve(scene).check_strain
+        assert resumed[0][0] == full[0][0] == "thin"
+        fe, re_ = full[3]["events"], resumed[3]["events"]
+        assert [e["kind"] for e in re_] == [e["kind"] for e in fe]
+        assert max(abs(a["eps"] - b["eps"]) for a, b in zip(fe, re_)) <= tol
+        assert abs(_first_decided(resumed[1]) - _first_decided(full[1])) <= tol
+        assert resumed[3]["force_calls"] < full[3]["force_calls"]
+        merged += len(resumed[3]["merged_at"])
+    if N == 4:
+        assert merged >= len(CHECK_SETTINGS) * len(cp["marks"]) // 2
+
+
+def test_a_record_of_another_scene_is_refused():
+    """A record holds states of one scene's free coordinates: one of another N is refused by
+    name, before anything runs, and so is one with a state that is not finite."""
     cp = _qs_run(bc.Scene(0.026, 0.072, 4, 0.1233, protocol=QS))[2]
     with pytest.raises(bc.ParameterError, match="resume"):
         _qs_run(bc.Scene(0.026, 0.072, 2, 0.1186, protocol=QS), resume=cp)
-    bad = dict(cp, kicked=[float("nan")] * len(cp["kicked"]))
+    first = dict(cp["marks"][0], pred=[float("nan")] * len(cp["marks"][0]["pred"]))
+    bad = dict(cp, marks=[first] + cp["marks"][1:])
     with pytest.raises(bc.ParameterError, match="finite"):
         _qs_run(bc.Scene(0.026, 0.072, 4, 0.1233, protocol=QS), resume=bad)
 
 
-def test_the_damping_checks_start_from_the_search_runs_checkpoints():
-    """A verified search runs its four damping checks from the first snaps of its own runs at the
-    bracket's ends, and gives the D*, err and check outcomes of a search that runs them in full."""
+def test_the_kick_and_damping_checks_start_from_the_search_runs_records():
+    """A verified search runs its two kick checks and four damping checks from the records of the
+    events of its own runs at the bracket's ends, and gives the D*, err and check outcomes of a
+    search that runs them in full."""
     from beadchain.search import dstar as dstar_module
 
     pair = bc.Pair(0.026, 0.072, 2)
@@ -369,7 +411,7 @@ def test_the_damping_checks_start_from_the_search_runs_checkpoints():
     finally:
         dstar_module.Evaluator._run_batch = real
     resumed = [r for r in fast.runs if "resumed_at" in r.get("diagnostics", {})]
-    assert len(resumed) == 4
+    assert len(resumed) == 6
     assert not any("resumed_at" in r.get("diagnostics", {}) for r in slow.runs)
     assert (fast.dstar, fast.err, fast.status) == (slow.dstar, slow.err, slow.status)
     assert [(c["setting"], c["D"], c["outcome"]) for c in fast.checks] == [(c["setting"], c["D"], c["outcome"]) for c in slow.checks]

@@ -81,6 +81,9 @@ DESCENT = 64.0  # an unstable saddle-free step is doubled along its direction at
 # fraction of the thin beam's compression energy and a stable equilibrium lies nearby
 SETTLED = 1e-6
 SADDLE_REST = 100.0  # a snap at rest on a saddle: forces below this x the Newton tolerance
+# a run resumed from another's record of its events (ContinuationRun._resumed) takes the record's
+# path where it reaches the record's state after an event within this x its own kick
+MERGE = 0.1
 SEED_MODES = 8  # the softest modes searched for one of the other parity (the step-off's seed)
 MAX_BOOST = 1e3  # the largest step-off from a saddle a snap rests on, in units of kick
 # the start of a snap next to an unstable equilibrium is crossed in closed form (LinearMotion)
@@ -834,11 +837,13 @@ class ContinuationRun:
         self._at = None  # (strain, its thresholds) of the outcome rule, last asked for
         self.s = Settings.of(scene, num)
         if resume is not None and dump_path is not None:
-            raise ParameterError("dump", str(dump_path), "a run resumed at its first snap has no trajectory before it")
+            raise ParameterError("dump", str(dump_path), "a run resumed from another run's record of its events has no trajectory before them")
         self.resume = resume
-        # the state at the first snap, before its dynamics (see checkpoint): what a run that differs
-        # only in the snap's damping starts from
+        # this run's record of its events (see _record): what a run that differs only in the
+        # step-off or the snap's damping starts from (None where it had no event, or with a dump)
         self.checkpoint: Optional[dict] = None
+        self.marks: List[dict] = []  # one per event: the state before the step-off, and after it
+        self.merged: List[float] = []  # a resumed run: the events after which it took the record's path
         self._path: Optional[ApproachPath] = None
         self.ff = LammpsForceField(scene, Path(folder), num)
         self.solver = Solver(self.ff, self.s)
@@ -924,6 +929,14 @@ class ContinuationRun:
         """(outcome, eps_contact)."""
         if self.resume is not None:
             return self._resumed(self.resume)
+        outcome, eps_c = self._run()
+        if self.marks and self.dump_path is None:
+            self.checkpoint = dict(n=self.ff.n, rows=[list(map(float, r)) for r in self.rows],
+                                   events=[asdict(e) for e in self.events], marks=self.marks,
+                                   accepted=self.accepted, outcome=outcome, eps_c=eps_c)
+        return outcome, eps_c
+
+    def _run(self):
         D = self.scene.D
         k = self.path.before(D)
         if k is None:
@@ -1010,9 +1023,22 @@ class ContinuationRun:
             lean = float(np.mean(v[0:n:2]) - np.mean(v[n::2]))  # thin to +x, thick to -x
             if lean < 0:
                 v = -v
-        symmetric = self.parity(v) > 0
         eps = branch.eps[-1] + STEP_OFF * self.s.eps_tol
         pred = branch.predict(eps)
+        mark = None
+        if self.dump_path is None and self.resume is None:
+            mark = self._mark(branch, eps, pred, v, seed, lam, eps_c)
+        outcome = self._leave(branch, branch.eps[-1], eps, pred, v, seed, lam)
+        if mark is not None:
+            mark.update(post=None if outcome is not None else [float(x) for x in branch.q[-1]],
+                        post_rows=len(self.rows), post_accepted=self.accepted)
+        return outcome
+
+    def _leave(self, branch: Branch, eps0: float, eps: float, pred: np.ndarray, v: np.ndarray,
+               seed: Optional[np.ndarray], lam: float) -> Optional[str]:
+        """The step-off at strain eps from the prediction ``pred`` along the softest mode v (and
+        the seed of the other parity), of the event located at eps0; as :meth:`event`."""
+        symmetric = self.parity(v) > 0
         away = self.s.kick * v / np.max(np.abs(v))
         # the step-off along the softest mode, and as much along the softest mode of the other
         # parity under y -> -y: a snap that starts symmetric (or antisymmetric) must not keep that
@@ -1021,14 +1047,12 @@ class ContinuationRun:
         kicked = pred + away + (0.0 if seed is None else self.s.kick * seed / np.max(np.abs(seed)))
         found = self.solver.saddle_free(kicked, eps, radius=NEARBY * self.scene.t, away=away)
         if found is not None:
-            self.events.append(Event(branch.eps[-1], "continued", lam, symmetric))
+            self.events.append(Event(eps0, "continued", lam, symmetric))
             branch.add(eps, *found)
             branch.restart()
             st = self.observe(eps, found[0], self.touching(found[0]))
             return STATE_CODES.get(st)
-        self.events.append(Event(branch.eps[-1], "snap", lam, symmetric))
-        if self.checkpoint is None and self.dump_path is None:
-            self.checkpoint = self._checkpoint(branch, kicked, eps, eps_c)
+        self.events.append(Event(eps0, "snap", lam, symmetric))
         return self._snap_from(branch, kicked, eps)
 
     def _snap_from(self, branch: Branch, kicked: np.ndarray, eps: float) -> Optional[str]:
@@ -1042,43 +1066,71 @@ class ContinuationRun:
         st = self.observe(eps, found[0], self.touching(found[0]))
         return STATE_CODES.get(st)
 
-    # ---------------------------------------------------------------- the first snap, kept
-    # Nothing before a run's first snap depends on the snap's damping (gamma and the timestep of
-    # the snap's dynamics are used there only): a run that differs from another only in the
-    # damping starts from the other's state at its first snap, bit for bit the state it would
-    # reach itself.  This is how the damping checks of a D* search skip the continuation they
-    # share with the search's run at the same D (beadchain.search.dstar).
-    CHECKPOINT_KEYS = ("eps", "eps_c", "kicked", "V", "rows", "events", "accepted", "counts", "wall_s")
+    # ---------------------------------------------------------------- the record of the events
+    # The step-off's size (kick) and the snap's damping act at the events only: between two events
+    # the path is the continuation of the stable state the last one left, which neither touches.
+    # A run keeps, at each event, what the step-off starts from (the located strain, the
+    # prediction, the softest modes) and the stable state it reached.  A run that differs from it
+    # only in the kick or the damping (the D* search's kick and damping checks,
+    # beadchain.search.dstar) starts at its first event, bit for bit the state it would reach
+    # itself, and leaves every event with its own kick and damping.  Where it reaches the state the
+    # record reached (within MERGE x its kick), the path to the next event is the record's; where it
+    # reaches another (a snap's other basin, a mirror image), it follows its own path from there.
+    RECORD_KEYS = ("n", "rows", "events", "marks", "accepted", "outcome", "eps_c")
 
-    def _checkpoint(self, branch: Branch, kicked: np.ndarray, eps: float, eps_c: Optional[float]) -> dict:
-        return dict(eps=float(eps), eps_c=eps_c, kicked=[float(v) for v in kicked],
-                    V=None if branch.V is None else np.asarray(branch.V).tolist(),
-                    rows=[list(map(float, r)) for r in self.rows],
-                    events=[asdict(e) for e in self.events],
-                    accepted=self.accepted,
-                    counts=dict(force_calls=self.ff.calls, hessians=self.solver.hessians, newton_iterations=self.solver.newton,
-                                floored=self.solver.floored + (0 if self._path is None else self._path.solver.floored)),
-                    wall_s=time.perf_counter() - self.start, n=self.ff.n)
+    def _mark(self, branch: Branch, eps: float, pred, v, seed, lam: float, eps_c: Optional[float]) -> dict:
+        m = dict(eps0=float(branch.eps[-1]), eps=float(eps), pred=[float(x) for x in pred],
+                 v=[float(x) for x in v], seed=None if seed is None else [float(x) for x in seed],
+                 lam=float(lam), eps_c=eps_c, V=None if branch.V is None else np.asarray(branch.V).tolist(),
+                 rows=len(self.rows), events=len(self.events), accepted=self.accepted,
+                 counts=dict(force_calls=self.ff.calls, hessians=self.solver.hessians, newton_iterations=self.solver.newton,
+                             floored=self.solver.floored + (0 if self._path is None else self._path.solver.floored)),
+                 wall_s=time.perf_counter() - self.start)
+        self.marks.append(m)
+        return m
+
+    def _vector(self, x, name: str) -> np.ndarray:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.ff.n,) or not np.all(np.isfinite(a)):
+            raise ParameterError("resume", name, "a record's states must be finite and this scene's")
+        return a
 
     def _resumed(self, cp: dict):
-        """The run from another run's first snap (see _checkpoint): (outcome, eps_contact)."""
-        if not isinstance(cp, dict) or any(k not in cp for k in self.CHECKPOINT_KEYS) or cp.get("n") != self.ff.n:
-            raise ParameterError("resume", type(cp).__name__, "not a checkpoint of a run of this scene")
-        kicked = np.asarray(cp["kicked"], dtype=float)
-        if kicked.shape != (self.ff.n,) or not np.all(np.isfinite(kicked)):
-            raise ParameterError("resume", "state", "a checkpoint's state must be finite and this scene's")
-        self.rows = [tuple(r) for r in cp["rows"]]
-        self.events = [Event(**e) for e in cp["events"]]
-        self.accepted = int(cp["accepted"])
-        self.resumed_at = dict(eps=float(cp["eps"]), **cp["counts"], wall_s=float(cp["wall_s"]))
-        branch = Branch()
-        if cp["V"] is not None:
-            branch.V = np.asarray(cp["V"], dtype=float)
-        eps_c = cp["eps_c"]
-        outcome = self._snap_from(branch, kicked, float(cp["eps"]))
-        if outcome is not None:
-            return outcome, eps_c
-        return self._follow(branch, eps_c, False, FIRST_STEP * self.s.eps_tol)
+        """The run from another run's record of its events (see RECORD_KEYS): (outcome, eps_contact)."""
+        if (not isinstance(cp, dict) or any(k not in cp for k in self.RECORD_KEYS) or cp.get("n") != self.ff.n
+                or not cp["marks"]):
+            raise ParameterError("resume", type(cp).__name__, "not a record of the events of a run of this scene")
+        rows, events = cp["rows"], cp["events"]
+        prev = None
+        for m in cp["marks"]:
+            if prev is None:
+                self.rows = [tuple(r) for r in rows[:m["rows"]]]
+                self.events = [Event(**e) for e in events[:m["events"]]]
+                self.accepted = int(m["accepted"])
+                self.resumed_at = dict(eps=float(m["eps"]), **m["counts"], wall_s=float(m["wall_s"]))
+            else:  # the record's path from the state both reached to this event
+                self.rows += [tuple(r) for r in rows[prev["post_rows"]:m["rows"]]]
+                self.accepted += int(m["accepted"]) - int(prev["post_accepted"])
+            branch = Branch()
+            if m["V"] is not None:
+                branch.V = np.asarray(m["V"], dtype=float)
+            seed = None if m["seed"] is None else self._vector(m["seed"], "seed")
+            outcome = self._leave(branch, float(m["eps0"]), float(m["eps"]), self._vector(m["pred"], "prediction"),
+                                  self._vector(m["v"], "mode"), seed, float(m["lam"]))
+            if outcome is not None:
+                return outcome, m["eps_c"]
+            if m["post"] is None or not self._same(branch.q[-1], self._vector(m["post"], "state")):
+                return self._follow(branch, m["eps_c"], False, FIRST_STEP * self.s.eps_tol)
+            self.merged.append(float(m["eps0"]))
+            prev = m
+        # the same state after the record's last event: the record's path to its end
+        self.rows += [tuple(r) for r in rows[prev["post_rows"]:]]
+        self.accepted += int(cp["accepted"]) - int(prev["post_accepted"])
+        return cp["outcome"], cp["eps_c"]
+
+    def _same(self, q: np.ndarray, other: np.ndarray) -> bool:
+        """Whether two stable states at one strain are the same (every coordinate within MERGE x kick)."""
+        return float(np.max(np.abs(q - other))) <= MERGE * abs(self.s.kick)
 
     def parity(self, v: np.ndarray) -> float:
         """+1 for a mode even under y -> -y (node j <-> N - j, y -> -y), -1 for an odd one."""
@@ -1516,9 +1568,10 @@ class ContinuationRun:
         return np.asarray(self.rows, dtype=float).reshape(-1, 5)
 
     def diagnostics(self) -> dict:
-        """Counts of this run's work.  A run resumed at another's first snap counts only what it
-        did itself, and says where it started (``resumed_at``: the strain, and the other run's
-        counts and wall time up to there)."""
+        """Counts of this run's work.  A run resumed from another's record of its events counts
+        only what it did itself, and says where it started (``resumed_at``: the strain, and the
+        other run's counts and wall time up to there) and after which events it took the record's
+        path (``merged_at``: their strains)."""
         path = self._path
         out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, copies_calls=self.ff.batch_calls,
                    hessians=self.solver.hessians,
@@ -1529,6 +1582,7 @@ class ContinuationRun:
                    approach_wall_s=round(0.0 if path is None else path.wall, 4))
         if self.resume is not None:
             out["resumed_at"] = self.resumed_at
+            out["merged_at"] = list(self.merged)
         return out
 
     def close(self):

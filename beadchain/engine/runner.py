@@ -128,9 +128,10 @@ class LammpsRunner:
     ``dump`` = {"path": ..., "every": steps} writes a trajectory (see beadchain.analysis).
     ``workdir`` keeps the input files (default: a temporary folder).
     ``reuse_approach`` starts runs from the shared approach path (beadchain.engine.approach).
-    ``resume`` (quasi-static, the D* search's own use): the checkpoint of a run of the same scene
-    but for the snap's damping, taken at its first snap; the run starts there.  After a
-    quasi-static run, ``checkpoint`` holds that run's own (None where nothing snapped).
+    ``resume`` (quasi-static, the D* search's own use): the record of the events of a run of the
+    same scene but for the step-off (kick) and the snap's damping; the run starts at its first
+    event (see ContinuationRun._resumed).  After a quasi-static run, ``checkpoint`` holds that
+    run's own record (None where it had no event).
     """
 
     def __init__(self, progress: Optional[ProgressFn] = None, workdir=None, reuse_approach: bool = False,

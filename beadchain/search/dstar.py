@@ -20,7 +20,7 @@ from ..model import theory
 from .convergence import converge, variants
 from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
-from ..model.scene import Protocol, Scene
+from ..model.scene import DEFAULT_KICK, Protocol, Scene
 from .bisect import Searcher, cap_workers, check_tol, first_guess  # noqa: F401  (re-exported)
 
 # a D* is called clean where contact comes after eps_b of the thick beam at both ends (contact at
@@ -96,9 +96,10 @@ class DstarResult:
 
 
 def _run_one(scene_dict: dict, resume: Optional[dict] = None) -> dict:
-    """One run, as the search keeps it.  ``resume``: a checkpoint to start from (a quasi-static run
-    that differs from the one that took it only in the snap's damping); a quasi-static run hands
-    its own back under "checkpoint", which the search keeps in memory and never caches."""
+    """One run, as the search keeps it.  ``resume``: the record of another run's events to start
+    from (a quasi-static run that differs from it only in the kick or the snap's damping); a
+    quasi-static run hands its own back under "checkpoint", which the search keeps in memory and
+    never caches."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from ..engine.runner import LammpsRunner
     from ..interrupts import task
@@ -117,12 +118,13 @@ def _run_one(scene_dict: dict, resume: Optional[dict] = None) -> dict:
                 wall_s=res.wall_s, steps=res.steps, **loose)
 
 
-def snap_free_key(scene: Scene) -> Optional[str]:
-    """What a quasi-static run's course up to its first snap depends on: the scene but for the
-    snap's damping (None for a dynamic run, all of whose course depends on it)."""
+def event_free_key(scene: Scene) -> Optional[str]:
+    """What a quasi-static run's course depends on but at its events: the scene but for the
+    step-off (kick) and the snap's damping (None for a dynamic run, all of whose course depends
+    on its damping)."""
     if scene.protocol.protocol != "quasistatic":
         return None
-    return RunCache.key(scene.with_protocol(damping_ratio=0.5, gamma=None))
+    return RunCache.key(scene.with_protocol(damping_ratio=0.5, gamma=None, kick=DEFAULT_KICK))
 
 
 def _prepare_approach(scene_dict: dict) -> bool:
@@ -185,8 +187,8 @@ class Evaluator:
         self.pool = ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent,
                                         initargs=(True,)) if workers > 1 else None
         self.runs: dict = {}  # every (protocol, D) run of this search
-        # snap_free_key -> the first snap's checkpoint of a run of this search: a run that differs
-        # only in the damping (the damping checks) starts there (memory only: never cached)
+        # event_free_key -> the record of the events of a run of this search: a run that differs
+        # only in the kick or the damping (those checks) starts from it (memory only: never cached)
         self.checkpoints: dict = {}
         self._approached: dict = {}  # approach key -> the largest D it was prepared for
         self._pending: dict = {}  # approach key -> (future, D) of a path computed ahead
@@ -209,7 +211,7 @@ class Evaluator:
         from ..engine.approach import key, no_disk
 
         dicts = [s.to_dict() for s in scenes]
-        resumes = [self.checkpoints.get(snap_free_key(s)) for s in scenes]
+        resumes = [self.checkpoints.get(event_free_key(s)) for s in scenes]
         if self.pool is None:
             _collect(((i, partial(_run_one, d, r)) for i, (d, r) in enumerate(zip(dicts, resumes))), done)
             return
@@ -277,7 +279,7 @@ class Evaluator:
         retried once with eps_max doubled, the result cached."""
         cp = r.pop("checkpoint", None)
         if cp is not None:
-            self.checkpoints.setdefault(snap_free_key(scene), cp)
+            self.checkpoints.setdefault(event_free_key(scene), cp)
         p = scene.protocol
         if r["outcome"] == "unresolved" and (p.eps_max or 0) < 0.5:
             from ..engine.numerics import resolve
@@ -306,7 +308,7 @@ class Evaluator:
             f: Future = Future()
             f.set_result(r)
             return Running(scene, f, True, time.perf_counter())
-        f = self.pool.submit(_run_one, scene.to_dict(), self.checkpoints.get(snap_free_key(scene)))
+        f = self.pool.submit(_run_one, scene.to_dict(), self.checkpoints.get(event_free_key(scene)))
         return Running(scene, f, False, time.perf_counter())
 
     def wait(self, handles: list) -> list:
