@@ -379,6 +379,45 @@ def test_a_run_that_takes_the_records_path_gives_the_full_runs_events(N, t, T, D
         assert merged >= len(CHECK_SETTINGS) * len(cp["marks"]) // 2
 
 
+def test_the_forces_are_mirror_symmetric_and_a_run_takes_the_records_mirror_image():
+    """The model is symmetric under y -> -y (node j <-> N - j): LAMMPS's forces at a state's mirror
+    image are the mirror image of its forces (to round-off), at a state off equilibrium and with the
+    beams in contact.  So a damping check whose snap lands on the mirror image of the record's state
+    (N = 4 (0.02, 0.025), damping x 2) takes the mirror image of the record's path, and gives the
+    full run's outcome and events with fewer force calls."""
+    import json
+
+    D = 0.053
+    base = bc.Scene(0.02, 0.025, 4, D, protocol=QS)
+    num = resolve(base)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = ContinuationRun(base, Path(tmp), num)
+        try:
+            run.run()
+            states = [(m["eps"], np.asarray(m["post"])) for m in run.checkpoint["marks"] if m["post"] is not None]
+            eps, post = next((e, q) for e, q in states if run.ff.touching(q))
+            # off equilibrium, and asymmetric: the thin beam's nodes pushed toward the thick beam by
+            # different amounts, the contact pressed harder
+            q = post.copy()
+            q[0:run.ff.n // 2:2] += 1e-3 * base.t * np.random.default_rng(1).uniform(0.5, 1.5, run.ff.n // 4)
+            run.ff.set_strain(eps)
+            assert run.ff.touching(q)
+            f, fm = run.ff.forces(q), run.ff.forces(run.mirrored(q))
+            assert np.max(np.abs(fm - run.mirrored(f))) <= 1e-9 * np.max(np.abs(f))
+            assert not np.allclose(run.mirrored(q), q)  # a state that is not its own mirror image
+            cp = json.loads(json.dumps(run.checkpoint))
+        finally:
+            run.close()
+    scene = bc.Scene(0.02, 0.025, 4, D, protocol=bc.Protocol(protocol="quasistatic", damping_ratio=1.0))
+    full, resumed = _qs_run(scene), _qs_run(scene, resume=cp)
+    assert resumed[3]["mirrored_at"]  # it took the mirror image of the record's path
+    assert resumed[0] == full[0]
+    fe, re_ = full[3]["events"], resumed[3]["events"]
+    assert [e["kind"] for e in re_] == [e["kind"] for e in fe]
+    assert max(abs(a["eps"] - b["eps"]) for a, b in zip(fe, re_)) <= num.check_strain
+    assert resumed[3]["force_calls"] < full[3]["force_calls"]
+
+
 def test_a_record_of_another_scene_is_refused():
     """A record holds states of one scene's free coordinates: one of another N is refused by
     name, before anything runs, and so is one with a state that is not finite."""

@@ -844,6 +844,7 @@ class ContinuationRun:
         self.checkpoint: Optional[dict] = None
         self.marks: List[dict] = []  # one per event: the state before the step-off, and after it
         self.merged: List[float] = []  # a resumed run: the events after which it took the record's path
+        self.mirrored_at: List[float] = []  # ... of those, where it took the path's mirror image
         self._path: Optional[ApproachPath] = None
         self.ff = LammpsForceField(scene, Path(folder), num)
         self.solver = Solver(self.ff, self.s)
@@ -1028,10 +1029,15 @@ class ContinuationRun:
         mark = None
         if self.dump_path is None and self.resume is None:
             mark = self._mark(branch, eps, pred, v, seed, lam, eps_c)
-        outcome = self._leave(branch, branch.eps[-1], eps, pred, v, seed, lam)
+        eps0 = branch.eps[-1]
+        outcome = self._leave(branch, eps0, eps, pred, v, seed, lam)
         if mark is not None:
             mark.update(post=None if outcome is not None else [float(x) for x in branch.q[-1]],
                         post_rows=len(self.rows), post_accepted=self.accepted)
+        elif outcome is None and self.resume is not None:
+            joined = self._rejoin(branch, eps0)
+            if joined is not None:
+                return joined[0]
         return outcome
 
     def _leave(self, branch: Branch, eps0: float, eps: float, pred: np.ndarray, v: np.ndarray,
@@ -1075,7 +1081,10 @@ class ContinuationRun:
     # beadchain.search.dstar) starts at its first event, bit for bit the state it would reach
     # itself, and leaves every event with its own kick and damping.  Where it reaches the state the
     # record reached (within MERGE x its kick), the path to the next event is the record's; where it
-    # reaches another (a snap's other basin, a mirror image), it follows its own path from there.
+    # reaches that state's mirror image (y -> -y, under which the model is symmetric), the path is the
+    # mirror image of the record's, and the next event's modes are the record's mirrored and signed
+    # as step_off signs them; where it reaches another state (a snap's other basin), it follows its
+    # own path from there.
     RECORD_KEYS = ("n", "rows", "events", "marks", "accepted", "outcome", "eps_c")
 
     def _mark(self, branch: Branch, eps: float, pred, v, seed, lam: float, eps_c: Optional[float]) -> dict:
@@ -1100,33 +1109,91 @@ class ContinuationRun:
         if (not isinstance(cp, dict) or any(k not in cp for k in self.RECORD_KEYS) or cp.get("n") != self.ff.n
                 or not cp["marks"]):
             raise ParameterError("resume", type(cp).__name__, "not a record of the events of a run of this scene")
-        rows, events = cp["rows"], cp["events"]
-        prev = None
-        for m in cp["marks"]:
-            if prev is None:
-                self.rows = [tuple(r) for r in rows[:m["rows"]]]
-                self.events = [Event(**e) for e in events[:m["events"]]]
-                self.accepted = int(m["accepted"])
-                self.resumed_at = dict(eps=float(m["eps"]), **m["counts"], wall_s=float(m["wall_s"]))
-            else:  # the record's path from the state both reached to this event
-                self.rows += [tuple(r) for r in rows[prev["post_rows"]:m["rows"]]]
-                self.accepted += int(m["accepted"]) - int(prev["post_accepted"])
-            branch = Branch()
-            if m["V"] is not None:
-                branch.V = np.asarray(m["V"], dtype=float)
+        m = cp["marks"][0]
+        self.rows = [tuple(r) for r in cp["rows"][:m["rows"]]]
+        self.events = [Event(**e) for e in cp["events"][:m["events"]]]
+        self.accepted = int(m["accepted"])
+        self.resumed_at = dict(eps=float(m["eps"]), **m["counts"], wall_s=float(m["wall_s"]))
+        return self._chain(0, False)
+
+    def _chain(self, k: int, mirror: bool):
+        """From the record's k-th event on, this run at the state the record had there (``mirror``:
+        at its mirror image): each event left with this run's own settings, the record's path
+        taken between them while the states agree, this run's own from where they part:
+        (outcome, eps_contact)."""
+        cp = self.resume
+        marks = cp["marks"]
+        while True:
+            m = marks[k]
+            pred, v = self._vector(m["pred"], "prediction"), self._vector(m["v"], "mode")
             seed = None if m["seed"] is None else self._vector(m["seed"], "seed")
-            outcome = self._leave(branch, float(m["eps0"]), float(m["eps"]), self._vector(m["pred"], "prediction"),
-                                  self._vector(m["v"], "mode"), seed, float(m["lam"]))
+            V = None if m["V"] is None else np.asarray(m["V"], dtype=float)
+            if mirror:  # the record's event seen in the mirror, its modes signed as step_off signs them
+                pred, v = self.mirrored(pred), signed(self.mirrored(v))
+                seed = None if seed is None else signed(self.mirrored(seed))
+                V = None if V is None else self.mirrored(V)
+            branch = Branch()
+            branch.V = V
+            outcome = self._leave(branch, float(m["eps0"]), float(m["eps"]), pred, v, seed, float(m["lam"]))
             if outcome is not None:
                 return outcome, m["eps_c"]
-            if m["post"] is None or not self._same(branch.q[-1], self._vector(m["post"], "state")):
+            frame = self._frame(branch.q[-1], m)
+            if frame is None:
                 return self._follow(branch, m["eps_c"], False, FIRST_STEP * self.s.eps_tol)
-            self.merged.append(float(m["eps0"]))
-            prev = m
-        # the same state after the record's last event: the record's path to its end
-        self.rows += [tuple(r) for r in rows[prev["post_rows"]:]]
-        self.accepted += int(cp["accepted"]) - int(prev["post_accepted"])
-        return cp["outcome"], cp["eps_c"]
+            done = self._take_path(k, frame)
+            if done is not None:
+                return done
+            k, mirror = k + 1, frame
+
+    def _frame(self, q: np.ndarray, m: dict) -> Optional[bool]:
+        """Whether q, this run's state after an event, is the state the record reached after event
+        ``m`` (False), its mirror image (True), or neither (None)."""
+        if m["post"] is None:
+            return None
+        post = self._vector(m["post"], "state")
+        if self._same(q, post):
+            return False
+        if self._same(q, self.mirrored(post)):
+            return True  # (the model is symmetric under y -> -y: so is the path from here)
+        return None
+
+    def _take_path(self, k: int, mirror: bool) -> Optional[tuple]:
+        """The record's path from its state after event k to its next event (the rows it observed
+        on the way), taken by this run; after the record's last event, to the record's end, whose
+        (outcome, eps_contact) is returned (else None)."""
+        cp = self.resume
+        marks, rows = cp["marks"], cp["rows"]
+        m = marks[k]
+        self.merged.append(float(m["eps0"]))
+        if mirror:
+            self.mirrored_at.append(float(m["eps0"]))
+        if k + 1 == len(marks):
+            self.rows += [tuple(r) for r in rows[m["post_rows"]:]]
+            self.accepted += int(cp["accepted"]) - int(m["post_accepted"])
+            return cp["outcome"], cp["eps_c"]
+        nxt = marks[k + 1]
+        self.rows += [tuple(r) for r in rows[m["post_rows"]:nxt["rows"]]]
+        self.accepted += int(nxt["accepted"]) - int(m["post_accepted"])
+        return None
+
+    def _rejoin(self, branch: Branch, eps0: float) -> Optional[tuple]:
+        """A resumed run on its own path, just past its own event at eps0: where that event is the
+        record's of the same place in the order of events (located within event tolerance) and
+        this run reached the record's state or its mirror image, the record's path from there
+        (see _chain): (outcome, eps_contact); else None (this run goes on its own way)."""
+        i = len(self.events) - 1
+        for k, m in enumerate(self.resume["marks"]):
+            if m["events"] == i and abs(float(m["eps0"]) - eps0) <= self.s.eps_tol:
+                frame = self._frame(branch.q[-1], m)
+                if frame is None:
+                    return None
+                done = self._take_path(k, frame)
+                return done if done is not None else self._chain(k + 1, frame)
+        return None
+
+    def mirrored(self, q: np.ndarray) -> np.ndarray:
+        """The mirror image (node j <-> N - j, y -> -y) of free coordinates q, or of each column of q."""
+        return (self.mirror_sign * q[self.mirror_idx]) if q.ndim == 1 else self.mirror_sign[:, None] * q[self.mirror_idx, :]
 
     def _same(self, q: np.ndarray, other: np.ndarray) -> bool:
         """Whether two stable states at one strain are the same (every coordinate within MERGE x kick)."""
@@ -1583,6 +1650,7 @@ class ContinuationRun:
         if self.resume is not None:
             out["resumed_at"] = self.resumed_at
             out["merged_at"] = list(self.merged)
+            out["mirrored_at"] = list(self.mirrored_at)
         return out
 
     def close(self):

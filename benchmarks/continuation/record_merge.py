@@ -7,11 +7,11 @@ process.
 
 A run that differs from another only in the step-off (kick) or the snap's damping starts at the
 other's first event and leaves every event with its own settings; where it reaches the state the
-other reached (within continuation.MERGE x its kick), it takes the other's path to the next event
-(ContinuationRun._resumed).  D* from benchmarks/continuation/speed/bench_dstar.csv.  Per check
+other reached (within continuation.MERGE x its kick), or its mirror image, it takes the other's path
+(or its mirror image) to the next event (ContinuationRun._resumed).  D* from benchmarks/continuation/speed/bench_dstar.csv.  Per check
 run: the outcome both ways, whether the events are the same (kinds in order, strains within
 check_strain), the strain of the first decided state both ways, the events after which the
-resumed run took the record's path, and the wall of each.  Writes record_merge.md.
+resumed run took the record's path (and of them, its mirror image), and the wall of each.  Writes record_merge.md.
 """
 import argparse
 import csv
@@ -30,7 +30,8 @@ CHECKS = (("kick / 10", dict(kick=1e-5)), ("damping x 2", dict(damping_ratio=1.0
 
 
 def one(C, sc, num, D, resume=None):
-    """(outcome, [(kind, eps)], strain of the first decided state, wall, record, merged events)."""
+    """(outcome, [(kind, eps)], strain of the first decided state, wall, record, merged events,
+    those of them where it took the record's mirror image)."""
     with tempfile.TemporaryDirectory(prefix="bc-record-") as tmp:
         run = C.ContinuationRun(sc, Path(tmp), num, resume=resume)
         if resume is None:
@@ -42,9 +43,9 @@ def one(C, sc, num, D, resume=None):
         decided = np.nonzero(series[:, 4])[0]
         first = float(series[decided[0], 0]) if decided.size else None
         events = [(e.kind, e.eps) for e in run.events]
-        record, merged = run.checkpoint, list(run.merged)
+        record, merged, mirrored = run.checkpoint, list(run.merged), list(run.mirrored_at)
         run.close()
-    return out, events, first, wall, record, merged
+    return out, events, first, wall, record, merged, mirrored
 
 
 def main():
@@ -67,7 +68,7 @@ def main():
         for D in (dstar - args.delta, dstar + args.delta):
             pair = Pair(t, T, N)
             base = pair.at(D, Protocol(protocol="quasistatic"))
-            out, ev, first, wall, record, _ = one(C, base, resolve(base), D)
+            record = one(C, base, resolve(base), D)[4]
             if record is None:  # no event: nothing to start from
                 continue
             record = json.loads(json.dumps(record))  # as a search hands it to a worker
@@ -80,7 +81,8 @@ def main():
                 row = dict(N=N, t=t, T=T, D=D, check=name, full=full[0], resumed=resumed[0], kinds=kinds,
                            same=kinds and all(abs(x - y) <= num.check_strain for (_, x), (_, y) in zip(full[1], resumed[1])),
                            decided=(None if full[2] is None or resumed[2] is None else abs(full[2] - resumed[2]) / num.check_strain),
-                           events=len(record["marks"]), merged=len(resumed[5]), walls=(full[3], resumed[3]))
+                           events=len(record["marks"]), merged=len(resumed[5]), mirrored=len(resumed[6]),
+                           walls=(full[3], resumed[3]))
                 rows.append(row)
                 print(row, flush=True)
     yes = {True: "yes", False: "no"}
@@ -95,16 +97,17 @@ def main():
                      f"the same events (kinds in order, strains within check_strain) at {sum(r['same'] for r in rs)}, "
                      f"the same kinds at {sum(r['kinds'] for r in rs)}; first decided state at most "
                      f"{max(dec) if dec else 0:.2f} check_strain apart; the record's path taken after "
-                     f"{sum(r['merged'] for r in rs)} of {sum(r['events'] for r in rs)} events; "
+                     f"{sum(r['merged'] for r in rs)} of {sum(r['events'] for r in rs)} events "
+                     f"(its mirror image after {sum(r['mirrored'] for r in rs)}); "
                      f"wall resumed / full {ratios[0]:.2f}-{ratios[-1]:.2f}, median {statistics.median(ratios):.2f}")
     lines += ["", "| N | t | T | D | check | outcome full | outcome resumed | same events | first decided, apart "
-              "(check_strain) | record's path taken after | wall full s | wall resumed s | resumed / full |",
+              "(check_strain) | record's path taken after (mirrored) | wall full s | wall resumed s | resumed / full |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         wf, wr = r["walls"]
         dec = "-" if r["decided"] is None else f"{r['decided']:.2f}"
         lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['D']:.7f} | {r['check']} | {r['full']} | {r['resumed']} | "
-                     f"{yes[r['same']]} | {dec} | {r['merged']} of {r['events']} | {wf:.3f} | {wr:.3f} | {wr / wf:.2f} |")
+                     f"{yes[r['same']]} | {dec} | {r['merged']} of {r['events']} ({r['mirrored']}) | {wf:.3f} | {wr:.3f} | {wr / wf:.2f} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines[:6]))
 
