@@ -223,6 +223,98 @@ def test_the_asynchronous_search_waits_only_for_a_run_inside_the_bracket():
     assert not s._soon([(outside, 0.1447)], 0.1440, 0.1446, 0.14415)
 
 
+class SpareWorkers(VirtualWorkers):
+    """VirtualWorkers with spare runs (the checks of the thick end): each holds a worker for a
+    thick run's wall."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.spares, self.spared = [], []  # end times of the spare runs going; D of each
+        self.ended = {}  # D -> outcome of the search's runs that have ended
+
+    def busy(self):
+        self.spares = [t for t in self.spares if t > self.now]
+        return len(self.spares)
+
+    def start(self, D):
+        assert self.going + self.busy() < self.K  # never more runs than workers, spares included
+        return super().start(D)
+
+    def spare(self, D, free):
+        assert 0 < free <= self.K - self.going - self.busy()
+        thick = [d for d, o in self.ended.items() if o == "thick"]
+        assert thick and D == max(thick)  # the thick end of the bracket of its time
+        self.spares.append(self.now + self.walls["thick"])
+        self.spared.append(D)
+        return 1
+
+    def wait(self, handles):
+        first = min(h[0] for h in handles)
+        if self.spares and min(self.spares) < first:  # a spare run ends first: nothing of the search's
+            self.now = max(self.now, min(self.spares))
+            self.busy()
+            return []
+        done = super().wait(handles)
+        self.ended.update({h[1]: r["outcome"] for h, r in done})
+        return done
+
+
+def test_idle_workers_run_spare_checks_at_the_thick_end_without_delaying_the_search():
+    """Where a free worker would wait for a run about to end (the thin side 10x slower, as at
+    N = 62 (0.01, 0.1)), the search starts a spare run at its thick end (a check the search needs
+    if that end stays) when a thick run fits before the run going ends.  The bracket is the same,
+    and the search ends no later, over D* anywhere in the first bracket; spares start at the
+    thick end of the bracket of their time only."""
+    cases = [(D, g) for g in (0.144, 0.172) for D in np.linspace(0.997 * g, 1.003 * g, 21)]
+    spared = 0
+    for D, g in cases:
+        plain = VirtualWorkers(standin(D), (0.1, 1.0))
+        a = Searcher(plain.evaluate, dmin=0.049, tol=1e-4, workers=2, launcher=plain)
+        with_spares = SpareWorkers(standin(D), (0.1, 1.0))
+        b = Searcher(with_spares.evaluate, dmin=0.049, tol=1e-4, workers=2, launcher=with_spares)
+        assert a.search(g, spread=0.003, min_step=0.003) == b.search(g, spread=0.003, min_step=0.003)
+        assert with_spares.now <= plain.now + 1e-12
+        spared += len(with_spares.spared)
+    assert spared > 0
+
+
+def test_a_search_takes_its_spare_runs_in_and_runs_no_scene_twice(monkeypatch):
+    """A verified quasi-static search on two workers (N = 4 (0.011, 0.099), whose thin side is
+    slow) starts spare runs only at its thick ends, with settings of its checks, and never
+    submits a scene twice: the check round takes a spare run in, finished or going.  Its D*
+    and checks are a converged search's."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from beadchain.search import dstar as dstar_module
+    from beadchain.search.runcache import RunCache
+
+    submitted, spared = [], []
+
+    class Counting(ProcessPoolExecutor):
+        def submit(self, fn, *args, **kw):
+            if fn is dstar_module._run_one:
+                submitted.append(RunCache.key(bc.Scene.from_dict(args[0])))
+            return super().submit(fn, *args, **kw)
+
+    real_spare = dstar_module.Evaluator.spare
+
+    def spare(self, p, D, free):
+        n = real_spare(self, p, D, free)
+        spared.extend(self.spared[len(self.spared) - n:])
+        return n
+
+    monkeypatch.setattr(dstar_module, "ProcessPoolExecutor", Counting)
+    monkeypatch.setattr(dstar_module.Evaluator, "spare", spare)
+    res = bc.find_dstar(bc.Pair(0.011, 0.099, 4), tol=1e-4, workers=2, cache=None)
+    assert res.status == "converged" and res.err < 1e-4
+    assert len(submitted) == len(set(submitted))
+    checks = {(c["setting"], c["D"]) for c in res.checks}
+    for scene in spared:
+        assert scene.protocol != bc.Protocol(protocol="quasistatic")  # a check's settings
+        assert any(scene.D == D for _, D in checks) or scene.D < res.lo  # an end of its time
+    assert all(c["outcome"] == c["expected"] for c in res.checks)
+
+
 def test_the_asynchronous_search_reports_an_unclean_pattern_and_abandons_its_runs():
     vw = VirtualWorkers(standin(0.144, apart_at=0.144), (0.1, 1.0))
     s = Searcher(vw.evaluate, dmin=0.049, tol=1e-4, workers=2, launcher=vw)

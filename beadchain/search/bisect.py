@@ -39,8 +39,11 @@ OutcomeFn = Callable[[Sequence[float]], List[dict]]
 
 class Launcher(Protocol):
     """Runs started one at a time: ``start(D)`` a handle; ``wait(handles)`` [(handle, result)] of
-    every run that has finished (at least one; waits for it); ``elapsed(handle)`` the seconds
-    since a run started; ``abandon(handles)`` runs whose results are no longer needed."""
+    every run that has finished (waits for one; a launcher with spare runs may also come back with
+    none when one of those ends); ``elapsed(handle)`` the seconds since a run started;
+    ``abandon(handles)`` runs whose results are no longer needed.  Optional: ``busy()`` the
+    workers its spare runs hold, and ``spare(D, free)`` spare runs started at D on up to ``free``
+    idle workers (the checks of a bracket end, say), how many."""
 
     def start(self, D: float): ...
 
@@ -279,13 +282,15 @@ class Searcher:
                 lo, hi = self._bracket()
                 if lo is not None and hi is not None and hi - lo <= self.tol:
                     break
-                while len(running) < self.K:
+                busy = getattr(self.launcher, "busy", lambda: 0)
+                while len(running) + busy() < self.K:
                     D = todo.pop(0) if todo else self._next(lo, hi, sorted(D for _, D in running), self.K - len(running))
                     if D is None or (not todo and self._soon(running, lo, hi, D)):
                         break
                     running.append((self.launcher.start(D), D))
                 if not running:
                     break
+                self._spare(running, lo, hi, self.K - len(running) - busy())
                 for handle, res in self.launcher.wait([h for h, _ in running]):
                     i = next(i for i, (h, _) in enumerate(running) if h is handle)
                     D = running.pop(i)[1]
@@ -296,6 +301,30 @@ class Searcher:
         finally:
             self.launcher.abandon([h for h, _ in running])
         return self._bracket()
+
+    def _spare(self, running: list, lo: Optional[float], hi: Optional[float], free: int) -> None:
+        """Workers left idle while the runs going end (waiting for one that ends soon, or with no gap
+        left to cut): where the launcher has spare runs, spare runs at the bracket's thick end (its
+        checks, which the search needs if that end stays; see Evaluator.spare), when the runs going
+        leave no gap wider than tol (no run of the search's own is needed after them), or when a
+        thick run fits before the first of them is expected to end (one going for longer than a
+        thick run is expected to be a thin one)."""
+        spare = getattr(self.launcher, "spare", None)
+        if spare is None or free <= 0 or lo is None or hi is None:
+            return
+        inside = [(h, d) for h, d in running if lo < d < hi]
+        if not inside:
+            return
+        ends = [lo] + sorted(d for _, d in inside) + [hi]
+        last = all(b - a <= self.tol for a, b in zip(ends, ends[1:]))
+        walls = self._walls()
+
+        def left(h, d):
+            gone = self.launcher.elapsed(h)
+            return (walls[1] if gone > walls[0] else self._expected(d, lo, hi, walls)) - gone
+
+        if last or min(left(h, d) for h, d in inside) > walls[0]:
+            spare(lo, free)
 
     @staticmethod
     def _expected(x: float, lo: float, hi: float, walls: tuple) -> float:

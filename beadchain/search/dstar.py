@@ -195,6 +195,10 @@ class Evaluator:
         self.upcoming: Callable[[float], List[Scene]] = lambda D: []
         self.paths_ahead: List[str] = []  # keys of the paths computed ahead (for tests and reports)
         self.strays: dict = {}  # future -> scene of the abandoned runs still going
+        # the runs a search may start on idle workers at its thick end (see spare): by default none
+        self.spare_scenes: Callable[[float], List[Scene]] = lambda D: []
+        self.spares: dict = {}  # cache key -> (scene, future) of the spare runs not yet taken in
+        self.spared: List[Scene] = []  # every spare run started (for tests and reports)
 
     def _ready(self, k: str, D: float) -> bool:
         pending = self._pending.get(k)
@@ -217,8 +221,10 @@ class Evaluator:
             return
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
-            # approach path in each worker (beadchain.engine.continuation)
-            _collect(_finished({i: self.pool.submit(_run_one, d, r) for i, (d, r) in enumerate(zip(dicts, resumes))}), done)
+            # approach path in each worker (beadchain.engine.continuation); a spare run of the
+            # same scene still going is waited for, not started again
+            _collect(_finished({i: self._going(s) or self.pool.submit(_run_one, d, r)
+                                for i, (s, d, r) in enumerate(zip(scenes, dicts, resumes))}), done)
             return
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
         for i, sc in enumerate(scenes):
@@ -256,6 +262,7 @@ class Evaluator:
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
+        self._take_spares()
         out: List[Optional[dict]] = [self.store.get(s) for s in scenes]
         first: dict = {}  # one run per distinct key: equivalent scenes (Scene.equivalent) share it
         for i, r in enumerate(out):
@@ -312,11 +319,14 @@ class Evaluator:
         return Running(scene, f, False, time.perf_counter())
 
     def wait(self, handles: list) -> list:
-        """[(handle, result)] of every run of ``handles`` that has finished (at least one).  A run
-        that failed raises its error, once the others that finished are kept."""
+        """[(handle, result)] of every run of ``handles`` that has finished: at least one, or none
+        where a spare run ended first (it is taken in).  A run that failed raises its error, once
+        the others that finished are kept."""
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        done, _ = wait([h.future for h in handles], return_when=FIRST_COMPLETED)
+        spares = [f for _, f in self.spares.values() if not f.done()]
+        done, _ = wait([h.future for h in handles] + spares, return_when=FIRST_COMPLETED)
+        self._take_spares()
         out, error = [], None
         for handle in handles:
             if handle.future not in done:
@@ -333,6 +343,52 @@ class Evaluator:
         if error is not None:
             raise error
         return out
+
+    # ---- spare runs: the checks of the thick end, on workers the search leaves idle
+    def spare(self, p: Protocol, D: float, free: int) -> int:
+        """Start up to ``free`` of the runs of ``spare_scenes(D)`` (the checks of settings p at the
+        bracket's thick end D, whose own run has ended) that are neither known nor going: the
+        check round finds them done, or takes them over where they are still going.  How many."""
+        if self.pool is None or free <= 0:
+            return 0
+        if (p, D) not in self.runs:
+            return 0
+        started = 0
+        for scene in self.spare_scenes(D):
+            if started >= free:
+                break
+            k = self.store.key(scene)
+            if k in self.spares or self.store.get(scene) is not None:
+                continue
+            f = self.pool.submit(_run_one, scene.to_dict(), self.checkpoints.get(event_free_key(scene)))
+            self.spares[k] = (scene, f)
+            self.spared.append(scene)
+            started += 1
+        return started
+
+    def busy(self) -> int:
+        """The workers the spare runs still hold."""
+        return sum(1 for _, f in self.spares.values() if not f.done())
+
+    def _take_spares(self) -> None:
+        """The spare runs that have ended: kept as the search keeps its runs (errors dropped: the
+        check round runs that scene again and reports them)."""
+        for k, (scene, f) in list(self.spares.items()):
+            if not f.done():
+                continue
+            del self.spares[k]
+            try:
+                r = f.result()
+            except Exception:
+                continue
+            self.runs[(scene.protocol, scene.D)] = self._finish(scene, r)
+
+    def _going(self, scene: Scene) -> Optional[Future]:
+        """The future of a spare run of this scene still going (taken over by the caller), or None."""
+        k = self.store.key(scene)
+        if k in self.spares and not self.spares[k][1].done():
+            return self.spares.pop(k)[1]
+        return None
 
     def abandon(self, handles: list) -> None:
         """Runs no longer needed: their workers finish them (cached as they end, where they end
@@ -356,6 +412,10 @@ class Evaluator:
     def close(self, interrupted: bool = False):
         if self.pool is None:
             return
+        self._take_spares()
+        for scene, f in self.spares.values():  # spare runs still going, not needed after all
+            self.strays[f] = scene
+        self.spares.clear()
         self._reap()
         if interrupted or self.strays:  # the workers' runs are abandoned: stop them now, not when they finish
             for proc in list(getattr(self.pool, "_processes", {}).values()):
@@ -392,6 +452,12 @@ class RunLauncher:
 
     def abandon(self, handles) -> None:
         self.evaluate.abandon(handles)
+
+    def spare(self, D: float, free: int) -> int:
+        return self.evaluate.spare(self.protocol, D, free)
+
+    def busy(self) -> int:
+        return self.evaluate.busy()
 
 
 def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = None, workers: int = 1,
@@ -455,6 +521,11 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
                  if name == "push" or name == "imperfection" and not rescales_from(pair.at(g, q), pair.at(g, p))
                  ] if verify else []
         evaluate.upcoming = lambda D: [pair.at(D, q) for q in ahead]
+        # the quasi-static checks of the thick end, on workers the search would leave idle: those
+        # that start from the end's own record first (the kick and the damping: the shortest)
+        checks = [q for name, _, q in variants(p, check_strain)] if verify and p.protocol == "quasistatic" else []
+        checks.sort(key=lambda q: event_free_key(pair.at(g, q)) != event_free_key(pair.at(g, p)))
+        evaluate.spare_scenes = lambda D: [pair.at(D, q) for q in checks]
         searcher = Searcher(lambda Ds: evaluate([(p, D) for D in Ds]), dmin=dmin, tol=tol, workers=workers,
                             progress=progress, launcher=evaluate.launcher(p))
         searcher.seed(seed)
