@@ -90,6 +90,10 @@ CHECKS = ("push", "rate", "imperfection", "window", "early")
 # part of the model's dynamics, not a numerical limit: a damping check that moves D* beyond the probe
 # is reported (status 'damping-dependent'), not refined
 QS_CHECKS = ("step", "newton", "fd", "kick", "damping x2", "damping /2")
+# the order the quasi-static checks of an end go to the workers, longest first: the step check
+# costs two to three runs, the Newton and difference-step checks a run each, the others start
+# from the end's own record (the damping / 2 the longest of them: its snaps ring down slowest)
+QS_COST = {"step": 0, "newton": 1, "fd": 1, "damping /2": 2, "kick": 3, "damping x2": 3}
 QS_MEASURED_ONLY = ("damping x2", "damping /2")
 QS_FACTORS = {"newton": ("force_tol", 10.0), "fd": ("fd_step", 10.0), "kick": ("kick", 10.0),
               "damping x2": ("damping_ratio", 0.5), "damping /2": ("damping_ratio", 2.0)}
@@ -377,8 +381,10 @@ def converge(search: SearchFn, run: RunFn, protocol: Protocol, guess: float, spr
         if progress is not None:
             progress(dict(phase="check", level=level, lo=lo, hi=hi, runs=len(jobs)))
         # the rate checks (slower) and the full runs of the early check are the longest: they go to
-        # the workers first, so the shorter checks fill in beside them (the order changes no result)
-        order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in ("rate", "early"), jobs[i][4] != "thin"))
+        # the workers first, so the shorter checks fill in beside them (the order changes no result);
+        # the thin side's before the thick side's, and the quasi-static ones longest first (QS_COST)
+        order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in ("rate", "early"), jobs[i][4] != "thin",
+                                                        QS_COST.get(jobs[i][0], 0)))
         results = [None] * len(jobs)
         for i, r in zip(order, run([(jobs[i][2], jobs[i][3]) for i in order])):
             results[i] = r
