@@ -24,14 +24,14 @@ import os
 from pathlib import Path
 
 from _csvrows import append_rows, regime_pairs
-from _fresh import fresh_search
+from _fresh import fresh_search, machine_probe
 from _report import pyplot, write_markdown
 
 GOALS = {2: 1.0, 4: 2.0, 62: 10.0}
 RELAXED_GOAL = 20.0  # N = 62: the floor
 FIELDS = ["N", "t", "T", "ratio", "mode", "dstar", "err", "status", "lambda", "runs", "rounds", "wall_s", "wall_min",
           "wall_max", "repeats", "goal_s", "meets_goal", "ref_dstar", "diff_ref", "cores", "full_over_early", "final_push", "final_rate_factor", "levels",
-          "dstar_spread", "repeat_dstars"]
+          "dstar_spread", "repeat_dstars", "probe_us"]
 
 
 def goal(N: int, t: float, T: float):
@@ -89,6 +89,7 @@ def main():
     for (N, t, T), ref in cases.items():
         if (N, t, T) in done:
             continue
+        probe = machine_probe()  # the machine's speed as this case is measured
         walls = {m: [] for m, _ in modes}
         found = {m: [] for m, _ in modes}  # each repeat's (D*, err): on 2 workers they can differ
         last = {}
@@ -117,7 +118,8 @@ def main():
                             final_push=res.protocol["push"], final_rate_factor=res.protocol["rate_factor"],
                             levels=len(res.levels),
                             dstar_spread=max(d for d, _ in found[mode]) - min(d for d, _ in found[mode]),
-                            repeat_dstars="; ".join(f"{d:.7f} ({e:.1e})" for d, e in found[mode])))
+                            repeat_dstars="; ".join(f"{d:.7f} ({e:.1e})" for d, e in found[mode]),
+                            probe_us=round(probe, 2)))
         with open(out / "bench_dstar.jsonl", "a") as fh:  # the final bracket and settings (scripts/dt_check.py)
             for mode, _ in modes:
                 res = last[mode]
@@ -132,19 +134,23 @@ def main():
              f"({RELAXED_GOAL:g} s the floor). `ref`: the pair's slow converged dynamic search "
              "(regimes.csv), where there is one. D* and err are the last repeat's; on two workers or more "
              "a repeat can end on another bracket, and `spread` is max - min of the repeats' D* "
-             "(bench_dstar.csv: `repeat_dstars`).", "",
+             "(bench_dstar.csv: `repeat_dstars`). `probe`: microseconds per LAMMPS force call of the "
+             "N = 62 (0.02, 0.03) scene, measured before the case (the machine's speed at the time; "
+             "scripts/_fresh.py machine_probe).", "",
              "| N | t | T | T/t | mode | D* | err (measured) | spread | status | runs | median wall s (min-max) | "
-             "full / early | goal s | met | ref D* | D* - ref |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "full / early | goal s | met | ref D* | D* - ref | probe us |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = f"{r['full_over_early']:.2f}" if r["full_over_early"] else "-"
         met = {1: "yes", 0: "no"}.get(int(r["meets_goal"]) if r.get("meets_goal") not in (None, "") else None, "-")
         ref = f"{r['ref_dstar']:.6f}" if r.get("ref_dstar") is not None else "-"
         diff = f"{r['diff_ref']:+.1e}" if r.get("diff_ref") is not None else "-"
         spread = f"{r['dstar_spread']:.1e}" if r.get("dstar_spread") is not None else "-"
+        probe = f"{float(r['probe_us']):.1f}" if r.get("probe_us") not in (None, "") else "-"
         lines.append(f"| {r['N']} | {r['t']:g} | {r['T']:g} | {r['T'] / r['t']:.3g} | {r['mode']} | {r['dstar']:.6f} | "
                      f"{r['err']:.1e} | {spread} | {r['status']} | {r['runs']} | {r['wall_s']:.1f} ({r['wall_min']:.1f}-"
-                     f"{r['wall_max']:.1f}) | {ratio} | {r['goal_s'] if r['goal_s'] else '-'} | {met} | {ref} | {diff} |")
+                     f"{r['wall_max']:.1f}) | {ratio} | {r['goal_s'] if r['goal_s'] else '-'} | {met} | {ref} | {diff} | "
+                     f"{probe} |")
     write_markdown(out / "bench_dstar.md", lines)
     plt = pyplot()
 

@@ -50,6 +50,10 @@ def test_bench_dstar_on_one_bellini_pair(tmp_path):
          "--out", tmp_path / "b"], tmp_path)
     text = (tmp_path / "b" / "bench_dstar.md").read_text()
     assert "| 2 | 0.026 | 0.072 |" in text and "converged" in text
+    import csv
+
+    row = next(csv.DictReader(open(tmp_path / "b" / "bench_dstar.csv")))
+    assert 1.0 < float(row["probe_us"]) < 1e4  # the machine's speed beside the case: a force call in us
 
 
 def test_continuation_benchmarks_on_their_smallest_cases(tmp_path):
