@@ -1093,7 +1093,7 @@ class ContinuationRun:
                  lam=float(lam), eps_c=eps_c, V=None if branch.V is None else np.asarray(branch.V).tolist(),
                  rows=len(self.rows), events=len(self.events), accepted=self.accepted,
                  counts=dict(force_calls=self.ff.calls, hessians=self.solver.hessians, newton_iterations=self.solver.newton,
-                             floored=self.solver.floored + (0 if self._path is None else self._path.solver.floored)),
+                             floored=self._floored()),
                  wall_s=time.perf_counter() - self.start)
         self.marks.append(m)
         return m
@@ -1634,17 +1634,21 @@ class ContinuationRun:
     def series(self) -> np.ndarray:
         return np.asarray(self.rows, dtype=float).reshape(-1, 5)
 
+    def _floored(self) -> int:
+        """Equilibria accepted at the forces' round-off, by this run and its approach path."""
+        return self.solver.floored + (0 if self._path is None else self._path.solver.floored)
+
     def diagnostics(self) -> dict:
         """Counts of this run's work.  A run resumed from another's record of its events counts
         only what it did itself, and says where it started (``resumed_at``: the strain, and the
         other run's counts and wall time up to there) and after which events it took the record's
-        path (``merged_at``: their strains)."""
+        path (``merged_at``: their strains; ``mirrored_at``: those where it took its mirror image)."""
         path = self._path
         out = dict(strain_steps=self.accepted, force_calls=self.ff.calls, copies_calls=self.ff.batch_calls,
                    hessians=self.solver.hessians,
                    newton_iterations=self.solver.newton, snap_md_steps=self.md_steps,
                    snap_leapt_steps=self.leapt_steps, snap_glided_steps=self.glided_steps,
-                   floored=self.solver.floored + (0 if path is None else path.solver.floored),
+                   floored=self._floored(),
                    events=[asdict(e) for e in self.events],
                    approach_wall_s=round(0.0 if path is None else path.wall, 4))
         if self.resume is not None:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 
 from ..model import theory
-from .convergence import converge, variants
+from .convergence import QS_COST, converge, variants
 from ..errors import ContactRegimeError, ParameterError
 from .runcache import RunCache, default_cache_path  # noqa: F401  (re-exported)
 from ..model.scene import DEFAULT_KICK, Protocol, Scene
@@ -197,7 +197,7 @@ class Evaluator:
         self.strays: dict = {}  # future -> scene of the abandoned runs still going
         # the runs a search may start on idle workers at its thick end (see spare): by default none
         self.spare_scenes: Callable[[float], List[Scene]] = lambda D: []
-        self.spares: dict = {}  # cache key -> (scene, future) of the spare runs not yet taken in
+        self.spares: dict = {}  # cache key -> (scene, future) of the spare runs the checks have not taken
         self.spared: List[Scene] = []  # every spare run started (for tests and reports)
 
     def _ready(self, k: str, D: float) -> bool:
@@ -222,8 +222,8 @@ class Evaluator:
         if no_disk() or all(s.protocol.protocol == "quasistatic" for s in scenes):
             # no disk cache: nothing to share a path through; quasi-static runs keep their
             # approach path in each worker (beadchain.engine.continuation); a spare run of the
-            # same scene still going is waited for, not started again
-            _collect(_finished({i: self._going(s) or self.pool.submit(_run_one, d, r)
+            # same scene, ended or still going, is taken over, not started again
+            _collect(_finished({i: self._spare_of(s) or self.pool.submit(_run_one, d, r)
                                 for i, (s, d, r) in enumerate(zip(scenes, dicts, resumes))}), done)
             return
         groups: dict = {}  # approach key -> the runs that need that path, not computed yet
@@ -262,7 +262,6 @@ class Evaluator:
 
     def __call__(self, jobs: Sequence[Tuple[Protocol, float]]) -> List[dict]:
         scenes = [self.pair.at(D, p) for p, D in jobs]
-        self._take_spares()
         out: List[Optional[dict]] = [self.store.get(s) for s in scenes]
         first: dict = {}  # one run per distinct key: equivalent scenes (Scene.equivalent) share it
         for i, r in enumerate(out):
@@ -320,13 +319,12 @@ class Evaluator:
 
     def wait(self, handles: list) -> list:
         """[(handle, result)] of every run of ``handles`` that has finished: at least one, or none
-        where a spare run ended first (it is taken in).  A run that failed raises its error, once
-        the others that finished are kept."""
+        where a spare run ended first (freeing its worker; the check round takes its result).  A
+        run that failed raises its error, once the others that finished are kept."""
         from concurrent.futures import FIRST_COMPLETED, wait
 
         spares = [f for _, f in self.spares.values() if not f.done()]
         done, _ = wait([h.future for h in handles] + spares, return_when=FIRST_COMPLETED)
-        self._take_spares()
         out, error = [], None
         for handle in handles:
             if handle.future not in done:
@@ -347,8 +345,8 @@ class Evaluator:
     # ---- spare runs: the checks of the thick end, on workers the search leaves idle
     def spare(self, p: Protocol, D: float, free: int) -> int:
         """Start up to ``free`` of the runs of ``spare_scenes(D)`` (the checks of settings p at the
-        bracket's thick end D, whose own run has ended) that are neither known nor going: the
-        check round finds them done, or takes them over where they are still going.  How many."""
+        bracket's thick end D, whose own run has ended) that are neither known nor started: the
+        check round takes them over, ended or still going (see _spare_of).  How many."""
         if self.pool is None or free <= 0:
             return 0
         if (p, D) not in self.runs:
@@ -370,25 +368,11 @@ class Evaluator:
         """The workers the spare runs still hold."""
         return sum(1 for _, f in self.spares.values() if not f.done())
 
-    def _take_spares(self) -> None:
-        """The spare runs that have ended: kept as the search keeps its runs (errors dropped: the
-        check round runs that scene again and reports them)."""
-        for k, (scene, f) in list(self.spares.items()):
-            if not f.done():
-                continue
-            del self.spares[k]
-            try:
-                r = f.result()
-            except Exception:
-                continue
-            self.runs[(scene.protocol, scene.D)] = self._finish(scene, r)
-
-    def _going(self, scene: Scene) -> Optional[Future]:
-        """The future of a spare run of this scene still going (taken over by the caller), or None."""
-        k = self.store.key(scene)
-        if k in self.spares and not self.spares[k][1].done():
-            return self.spares.pop(k)[1]
-        return None
+    def _spare_of(self, scene: Scene) -> Optional[Future]:
+        """The future of the spare run of this scene, ended or going, taken over by the caller (its
+        result then goes through _finish as any run of the batch does), or None."""
+        spare = self.spares.pop(self.store.key(scene), None)
+        return None if spare is None else spare[1]
 
     def abandon(self, handles: list) -> None:
         """Runs no longer needed: their workers finish them (cached as they end, where they end
@@ -412,8 +396,7 @@ class Evaluator:
     def close(self, interrupted: bool = False):
         if self.pool is None:
             return
-        self._take_spares()
-        for scene, f in self.spares.values():  # spare runs still going, not needed after all
+        for scene, f in self.spares.values():  # spare runs the checks did not need: cached as strays
             self.strays[f] = scene
         self.spares.clear()
         self._reap()
@@ -521,10 +504,10 @@ def find_dstar(pair: Pair, tol: float = 1e-4, protocol: Optional[Protocol] = Non
                  if name == "push" or name == "imperfection" and not rescales_from(pair.at(g, q), pair.at(g, p))
                  ] if verify else []
         evaluate.upcoming = lambda D: [pair.at(D, q) for q in ahead]
-        # the quasi-static checks of the thick end, on workers the search would leave idle: those
-        # that start from the end's own record first (the kick and the damping: the shortest)
-        checks = [q for name, _, q in variants(p, check_strain)] if verify and p.protocol == "quasistatic" else []
-        checks.sort(key=lambda q: event_free_key(pair.at(g, q)) != event_free_key(pair.at(g, p)))
+        # the quasi-static checks of the thick end, on workers the search would leave idle: the
+        # shortest first (those that start from the end's own record; QS_COST)
+        checked = variants(p, check_strain) if verify and p.protocol == "quasistatic" else []
+        checks = [q for _, _, q in sorted(checked, key=lambda c: -QS_COST[c[0]])]
         evaluate.spare_scenes = lambda D: [pair.at(D, q) for q in checks]
         searcher = Searcher(lambda Ds: evaluate([(p, D) for D in Ds]), dmin=dmin, tol=tol, workers=workers,
                             progress=progress, launcher=evaluate.launcher(p))
